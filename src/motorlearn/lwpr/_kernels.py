@@ -12,10 +12,12 @@ reference library (lwpr 1.2.x) where the paper leaves a detail open.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 from ._layout import (
     F_ALPHA,
@@ -88,6 +90,31 @@ ONE_MINUS_H_FLOOR = 1e-4  # guards the leave-one-out factor 1/(1-h)
 # Largest accepted |x / norm_in| and |y / norm_out|: the PLS and gradient statistics hold
 # products of up to four such values (e.g. r = Σ w² e_cv² s²), which must not overflow.
 MAX_ABS = 1e50
+
+
+# --------------------------------------------------------------------------- input dimension
+#
+# The kernels of one update take the input dimension as ``nd``: either an int (one compiled
+# version for every n) or a tuple of n zeros, whose length numba types as a compile-time
+# constant. With a constant n the compiler unrolls the many short loops over inputs and
+# folds the buffer offsets (cross task, n = 2: 2.5 -> 1.5 µs per sample); the arithmetic
+# and its order are the same, so both give bit-identical results. ``specialised(n)`` makes
+# the entry points for one n, compiled on first use and cached on disk like the others.
+
+
+def dim(nd):
+    """The input dimension n given as an int or as a tuple of n elements."""
+    return nd if isinstance(nd, int) else len(nd)
+
+
+@overload(dim, jit_options={"cache": True})
+def _dim_overload(nd):
+    if isinstance(nd, types.Integer):
+        return lambda nd: nd
+    if isinstance(nd, types.BaseTuple):
+        n = len(nd)
+        return lambda nd: n
+    return None
 
 
 # --------------------------------------------------------------------------- scratch layout
@@ -176,8 +203,9 @@ def kernel_dw(q, w, kind):
 
 
 @njit(cache=True, inline="always")
-def rf_distance(row, fb, fs, k, xn, n, diag_only):
+def rf_distance(row, fb, fs, k, xn, nd, diag_only):
     """q = |M (x - c)|² = (x-c)ᵀ D (x-c) of RF k; O(n) with diag_only, O(n²/2) otherwise."""
+    n = dim(nd)
     q = 0.0
     bc = fb[F_C] + k * fs[F_C]
     if diag_only:
@@ -196,7 +224,7 @@ def rf_distance(row, fb, fs, k, xn, n, diag_only):
 
 
 @njit(cache=True)
-def all_distances(row, fb, fs, K, xn, n, diag_only, q):
+def all_distances(row, fb, fs, K, xn, nd, diag_only, q):
     """q[k] = (x-c_k)ᵀ D_k (x-c_k) of RFs k < K (:func:`rf_distance`, the same arithmetic).
 
     The activation pass of the prediction as a loop of its own: inlined into the loop body
@@ -205,17 +233,17 @@ def all_distances(row, fb, fs, K, xn, n, diag_only, q):
     """
     if diag_only:
         for k in range(K):
-            q[k] = rf_distance(row, fb, fs, k, xn, n, True)
+            q[k] = rf_distance(row, fb, fs, k, xn, nd, True)
     else:
         for k in range(K):
-            q[k] = rf_distance(row, fb, fs, k, xn, n, False)
+            q[k] = rf_distance(row, fb, fs, k, xn, nd, False)
 
 
 # --------------------------------------------------------------------------- derivatives
 
 
 @njit(cache=True)
-def dist_derivatives_flat(row, bM, bD, ws, n, dwdq, ddwdqdq, gamma, diag_only, meta):
+def dist_derivatives_flat(row, bM, bD, ws, nd, dwdq, ddwdqdq, gamma, diag_only, meta):
     """Derivatives of w and of the penalty J₂ = γ Σ D_ij² with respect to the upper M.
 
     M and D of the RF are read from ``row`` at bM, bD (with diag_only bM points at diag(M)
@@ -226,6 +254,7 @@ def dist_derivatives_flat(row, bM, bD, ws, n, dwdq, ddwdqdq, gamma, diag_only, m
     written, and only those entries are read by the update: the rest of the ws matrices is
     left as it is (zeroing all 4 n² entries per RF update cost ~15% of an 8-D update).
     """
+    n = dim(nd)
     o1 = _wm(n, W_DWDM)
     o2 = _wm(n, W_DJ2)
     o3 = _wm(n, W_DDW)
@@ -290,11 +319,12 @@ def dist_derivatives(M, D, dx, dwdq, ddwdqdq, gamma, diag_only, meta):
 
 
 @njit(cache=True, inline="always")
-def rf_predict(row, fb, fs, k, R, xn, n, ws):
+def rf_predict(row, fb, fs, k, R, xn, nd, ws):
     """Prediction of RF k and Σ_r s_r²/SSs2_r at xn (normalised units), LWPR Table 3.
 
     The newest projection is left out while it has seen ≤ 2·n samples (ref.).
     """
+    n = dim(nd)
     z = _wv(n, W_ZP)
     bmx = fb[F_MX] + k * fs[F_MX]
     for i in range(n):
@@ -400,7 +430,7 @@ def rf_move(row, irow, n, cap, src, dst):
 
 
 @njit(cache=True)
-def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, n, hp, ws):
+def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws):
     """Update RF k with (xn, yn) at activation w (LWPR Tables 3-5 and sec. 3).
 
     1. weighted means x̄, β₀; 2. incremental PLS with forgetting (λ per projection);
@@ -408,6 +438,7 @@ def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, n, hp, ws):
     4. projection addition; 5. forgetting schedule λ ← τλ + λ_f(1-τ).
     Every division is guarded so that no valid input can make the state non-finite.
     """
+    n = dim(nd)
     bC = fb[F_C] + k * fs[F_C]
     bMX = fb[F_MX] + k * fs[F_MX]
     bMG = fb[F_MG] + k * fs[F_MG]
@@ -582,7 +613,7 @@ def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, n, hp, ws):
         for i in range(n):
             ws[wDX + i] = xn[i] - row[bC + i]
         bMM = bMG if diag_only else bM  # diag_only: M is its diagonal, the m_diag field
-        dist_derivatives_flat(row, bMM, bD, ws, n, dwdq, ddwdqdq, gamma, diag_only, meta)
+        dist_derivatives_flat(row, bMM, bD, ws, nd, dwdq, ddwdqdq, gamma, diag_only, meta)
         wW = w / W
         maxM = 0.0
         finite = True
@@ -720,12 +751,13 @@ def q_limit(cut, kind):
 
 
 @njit(cache=True)
-def submodel_update(row, irow, hp, xn, yn, n, act, ws):
+def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     """One update of a sub-model (one output); returns (prediction before, max activation).
 
     ``act`` is scratch (3, cap) for w, dw/dq, d²w/dq². The caller guarantees n_rfs < cap
     (room for one new RF).
     """
+    n = dim(nd)
     K = irow[I_NRFS]
     cap = irow[I_CAP]
     fb = field_bases(n, cap)
@@ -740,7 +772,7 @@ def submodel_update(row, irow, hp, xn, yn, n, act, ws):
     second = -1
     q2 = np.inf
     for k in range(K):
-        q = rf_distance(row, fb, fs, k, xn, n, diag_only)
+        q = rf_distance(row, fb, fs, k, xn, nd, diag_only)
         if not q == q:
             q = np.inf
         act[0, k] = q
@@ -771,10 +803,10 @@ def submodel_update(row, irow, hp, xn, yn, n, act, ws):
         w = act[0, k]
         if w > cut:
             if row[ftr + k * fs[F_TRUST]] != 0.0:
-                yp_k, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, n, ws)
+                yp_k, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
                 ysum += w * yp_k
                 wsum += w
-            rf_update(row, irow, fb, fs, k, w, act[1, k], act[2, k], xn, yn, n, hp, ws)
+            rf_update(row, irow, fb, fs, k, w, act[1, k], act[2, k], xn, yn, nd, hp, ws)
     pred = ysum / wsum if wsum > 0.0 else np.nan
     # add an RF (LWPR sec. 3.3)
     w_gen = hp[HP_W_GEN]
@@ -822,14 +854,15 @@ def _validate_sample(hp, x, y, n, n_out):
 
 
 @njit(cache=True)
-def _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, n, n_out):
+def _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, nd, n_out):
+    n = dim(nd)
     a_in, a_out, _, _, _ = _hp_bases(n, n_out)
     cap = ibuf[o, I_CAP]
     xn, act, ws = _scratch(scr[o], n, cap)
     for i in range(n):
         xn[i] = x[i] / hp[a_in + i]
     yn = y[o] / hp[a_out + o]
-    pred, _ = submodel_update(fbuf[o], ibuf[o], hp, xn, yn, n, act, ws)
+    pred, _ = submodel_update(fbuf[o], ibuf[o], hp, xn, yn, nd, act, ws)
     out[o] = pred * hp[a_out + o]
 
 
@@ -847,34 +880,45 @@ def _update_precheck(ibuf, hp, x, y, n, n_out):
 
 
 @njit(cache=True)
-def update_kernel(fbuf, ibuf, hp, x, y, out, scr):
-    """One sample (x (n,), y (n_out,)) in physical units; writes the pre-update prediction.
-
-    Returns OK, BAD_X / BAD_Y (non-finite input, nothing changed) or NEED_GROW (some
-    sub-model is at capacity, nothing changed: grow and call again). ``scr`` is the
-    model's scratch buffer (n_out, scratch_size(n, cap)).
-    """
-    n = int(hp[HP_N_IN])
+def _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd):
+    n = dim(nd)
     n_out = int(hp[HP_N_OUT])
     code = _update_precheck(ibuf, hp, x, y, n, n_out)
     if code != OK:
         return code
     for o in range(n_out):
-        _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, n, n_out)
+        _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, nd, n_out)
     return OK
 
 
 @njit(cache=True, parallel=True)
-def update_kernel_par(fbuf, ibuf, hp, x, y, out, scr):
-    """As :func:`update_kernel`, the sub-models of the outputs in parallel threads."""
-    n = int(hp[HP_N_IN])
+def _update_parallel(fbuf, ibuf, hp, x, y, out, scr, nd):
+    n = dim(nd)
     n_out = int(hp[HP_N_OUT])
     code = _update_precheck(ibuf, hp, x, y, n, n_out)
     if code != OK:
         return code
     for o in prange(n_out):
-        _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, n, n_out)
+        _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, nd, n_out)
     return OK
+
+
+@njit(cache=True)
+def update_kernel(fbuf, ibuf, hp, x, y, out, scr):
+    """One sample (x (n,), y (n_out,)) in physical units; writes the pre-update prediction.
+
+    Returns OK, BAD_X / BAD_Y (non-finite input, nothing changed) or NEED_GROW (some
+    sub-model is at capacity, nothing changed: grow and call again). ``scr`` is the
+    model's scratch buffer (n_out, scratch_size(n, cap)). One compiled version for every
+    n; ``specialised(n).update`` is the same with n a compile-time constant.
+    """
+    return _update_serial(fbuf, ibuf, hp, x, y, out, scr, int(hp[HP_N_IN]))
+
+
+@njit(cache=True)
+def update_kernel_par(fbuf, ibuf, hp, x, y, out, scr):
+    """As :func:`update_kernel`, the sub-models of the outputs in parallel threads."""
+    return _update_parallel(fbuf, ibuf, hp, x, y, out, scr, int(hp[HP_N_IN]))
 
 
 @njit(cache=True)
@@ -893,7 +937,8 @@ def validate_batch(hp, X, Y):
 
 
 @njit(cache=True)
-def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, n, n_out):
+def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
+    n = dim(nd)
     a_in, a_out, _, _, _ = _hp_bases(n, n_out)
     cap = ibuf[o, I_CAP]
     row = fbuf[o]
@@ -905,10 +950,24 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, n, n_out):
         for i in range(n):
             xn[i] = X[t, i] / hp[a_in + i]
         yn = Y[t, o] / hp[a_out + o]
-        pred, _ = submodel_update(row, irow, hp, xn, yn, n, act, ws)
+        pred, _ = submodel_update(row, irow, hp, xn, yn, nd, act, ws)
         out[t, o] = pred * hp[a_out + o]
         t += 1
     progress[o] = t
+
+
+@njit(cache=True)
+def _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
+    n_out = int(hp[HP_N_OUT])
+    for o in range(n_out):
+        _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out)
+
+
+@njit(cache=True, parallel=True)
+def _fit_parallel(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
+    n_out = int(hp[HP_N_OUT])
+    for o in prange(n_out):
+        _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out)
 
 
 @njit(cache=True)
@@ -918,19 +977,72 @@ def partial_fit_kernel(fbuf, ibuf, hp, X, Y, out, progress, scr):
     Each sub-model advances from ``progress[o]`` until done or at capacity; the caller
     grows the buffers and calls again until all ``progress == N``.
     """
-    n = int(hp[HP_N_IN])
-    n_out = int(hp[HP_N_OUT])
-    for o in range(n_out):
-        _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, n, n_out)
+    _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, int(hp[HP_N_IN]))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def partial_fit_kernel_par(fbuf, ibuf, hp, X, Y, out, progress, scr):
     """As :func:`partial_fit_kernel`, each output's sub-model in its own thread."""
-    n = int(hp[HP_N_IN])
-    n_out = int(hp[HP_N_OUT])
-    for o in prange(n_out):
-        _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, n, n_out)
+    _fit_parallel(fbuf, ibuf, hp, X, Y, out, progress, scr, int(hp[HP_N_IN]))
+
+
+class Specialised:
+    """The update entry points for one input dimension n, n a compile-time constant.
+
+    Same signatures and results as :func:`update_kernel`, :func:`update_kernel_par`,
+    :func:`partial_fit_kernel` and :func:`partial_fit_kernel_par`.
+    """
+
+    def __init__(self, n: int) -> None:
+        nd = (0,) * n  # a closure constant: numba types it as a tuple of length n
+
+        @njit(cache=True)
+        def update(fbuf, ibuf, hp, x, y, out, scr):
+            return _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd)
+
+        @njit(cache=True)
+        def update_par(fbuf, ibuf, hp, x, y, out, scr):
+            return _update_parallel(fbuf, ibuf, hp, x, y, out, scr, nd)
+
+        @njit(cache=True)
+        def partial_fit(fbuf, ibuf, hp, X, Y, out, progress, scr):
+            _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd)
+
+        @njit(cache=True)
+        def partial_fit_par(fbuf, ibuf, hp, X, Y, out, progress, scr):
+            _fit_parallel(fbuf, ibuf, hp, X, Y, out, progress, scr, nd)
+
+        self.n = n
+        self.update = update
+        self.update_par = update_par
+        self.partial_fit = partial_fit
+        self.partial_fit_par = partial_fit_par
+
+
+@functools.cache
+def specialised(n: int) -> Specialised:
+    """The entry points specialised for input dimension n (made once per process)."""
+    return Specialised(n)
+
+
+class Generic:
+    """The update entry points compiled once for every n (the attributes of Specialised)."""
+
+    n = None
+    update = update_kernel
+    update_par = update_kernel_par
+    partial_fit = partial_fit_kernel
+    partial_fit_par = partial_fit_kernel_par
+
+
+# Input dimensions up to this get their own compiled update (one compile per n, then cached
+# on disk); above it the unrolled loops gain little and the generic version is used.
+SPECIALISED_MAX_N = 8
+
+
+def entry_points(n: int) -> Specialised | type[Generic]:
+    """The update entry points a model with n inputs uses."""
+    return specialised(n) if n <= SPECIALISED_MAX_N else Generic
 
 
 @njit(cache=True)

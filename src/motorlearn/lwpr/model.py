@@ -69,6 +69,8 @@ from .parameters import (
 )
 
 INITIAL_CAPACITY = 16
+_FLOAT64 = np.dtype(np.float64)  # the native-order float64 dtype (a singleton)
+_UNIT_STRIDE = (_FLOAT64.itemsize,)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
 # times the batch length for partial_fit). update() handles one sample: a fork/join per
 # sample pays only on an idle machine and is very costly on a loaded one (OpenMP threads
@@ -202,6 +204,9 @@ class LWPR:
         cap = int(self._ibuf[0, I_CAP])
         self._scr = np.zeros((self._n_out, int(K.scratch_size(self._n_in, cap))))
         self._ybuf = np.zeros(1)
+        self._entry = K.entry_points(self._n_in)  # compiled update kernels for this n_in
+        self._x_shape = (self._n_in,)
+        self._y_shape = (self._n_out,)
 
     def _grow(self) -> None:
         """Double the capacity (amortised O(1) per RF), copying every field."""
@@ -256,22 +261,25 @@ class LWPR:
         x (n_in,), y (n_out,) (a scalar when n_out == 1), in physical units. The
         prediction is NaN for an output where no trustworthy RF was active (> 0.001).
         """
-        if not (type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1
-                and x.shape[0] == self._n_in and x.flags.c_contiguous):  # fmt: skip
+        # fast path: a native float64 C-contiguous vector of the right length is passed to
+        # the kernel as it is (shape and strides tuples: ndim, length and contiguity in two
+        # comparisons); anything else goes through the full conversion and checks
+        if not (type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == self._x_shape
+                and x.strides == _UNIT_STRIDE):  # fmt: skip
             x = check_x(x, self._n_in)
         ty = type(y)
         if (ty is float or ty is np.float64) and self._n_out == 1:
             ybuf = self._ybuf  # a scalar target (read by the kernel only during this call)
             ybuf[0] = y
             y = ybuf
-        elif not (ty is np.ndarray and y.dtype == np.float64 and y.ndim == 1
-                  and y.shape[0] == self._n_out and y.flags.c_contiguous):  # fmt: skip
+        elif not (ty is np.ndarray and y.dtype is _FLOAT64 and y.shape == self._y_shape
+                  and y.strides == _UNIT_STRIDE):  # fmt: skip
             y = check_y(y, self._n_out)
         out = np.empty(self._n_out)
         if self._n_out > 1 and self._use_parallel(1, PARALLEL_UPDATE_WORK):
-            kern = K.update_kernel_par
+            kern = self._entry.update_par
         else:
-            kern = K.update_kernel
+            kern = self._entry.update
         while True:
             code = kern(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr)
             if code == K.OK:
@@ -312,8 +320,8 @@ class LWPR:
         progress = np.zeros(self._n_out, dtype=np.int64)
         while True:
             work = max(N, 1)
-            kern = (K.partial_fit_kernel_par if self._use_parallel(work, PARALLEL_BATCH_WORK)
-                    else K.partial_fit_kernel)  # fmt: skip
+            kern = (self._entry.partial_fit_par if self._use_parallel(work, PARALLEL_BATCH_WORK)
+                    else self._entry.partial_fit)  # fmt: skip
             kern(self._fbuf, self._ibuf, self._hp, X, Y, out, progress, self._scr)
             if int(progress.min()) >= N:
                 return out
