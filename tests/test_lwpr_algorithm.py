@@ -490,6 +490,7 @@ def test_parallel_kernels_equal_serial(monkeypatch: pytest.MonkeyPatch) -> None:
     ps = ser.partial_fit(X, Y)
     us = np.array([ser.update(x, y) for x, y in zip(X[:50], Y[:50], strict=True)])
     monkeypatch.setattr(lwpr_model, "PARALLEL_UPDATE_WORK", 0)
+    monkeypatch.setattr(lwpr_model, "PARALLEL_UPDATE_ADAPTIVE", False)
     monkeypatch.setattr(lwpr_model, "PARALLEL_BATCH_WORK", 0)
     monkeypatch.setattr(lwpr_model, "PARALLEL_PREDICT_WORK", 0)
     par = LWPR(3, 2, init_D=20.0)
@@ -501,6 +502,65 @@ def test_parallel_kernels_equal_serial(monkeypatch: pytest.MonkeyPatch) -> None:
     b = par.predict(X, return_conf=True, return_max_w=True)
     for u, v in zip(a, b, strict=True):
         assert np.array_equal(u, v)
+
+
+def test_adaptive_parallel_update_times_both_ways_and_changes_nothing(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Above PARALLEL_UPDATE_WORK, update() times serial and parallel calls in each trial and
+    keeps the faster; whichever it runs, the model is the same as a serial one."""
+    rng = np.random.default_rng(21)
+    X = rng.uniform(-1, 1, (300, 3))
+    Y = np.c_[np.sin(3 * X[:, 0]), X[:, 1] * X[:, 2]]
+    ser = LWPR(3, 2, init_D=20.0)
+    us = np.array([ser.update(x, y) for x, y in zip(X, Y, strict=True)])
+    monkeypatch.setattr(lwpr_model, "PARALLEL_UPDATE_WORK", 0)
+    monkeypatch.setattr(lwpr_model, "UPDATE_TRIAL_EVERY", 50)
+    monkeypatch.setattr(lwpr_model, "UPDATE_TRIAL_CALLS", 8)
+    ada = LWPR(3, 2, init_D=20.0)
+    calls = {"serial": 0, "parallel": 0}
+    real = ada._entry
+
+    class Counting:
+        @staticmethod
+        def update(*a):
+            calls["serial"] += 1
+            return real.update(*a)
+
+        @staticmethod
+        def update_par(*a):
+            calls["parallel"] += 1
+            return real.update_par(*a)
+
+    ada._entry = Counting
+    ua = np.array([ada.update(x, y) for x, y in zip(X, Y, strict=True)])
+    assert np.array_equal(us, ua, equal_nan=True)
+    assert ser.state_bytes() == ada.state_bytes()
+    # 6 trials of 8 + 8 calls; between trials the faster way: both ways ran at least 48 times
+    assert calls["serial"] >= 48 and calls["parallel"] >= 48
+    assert calls["serial"] + calls["parallel"] >= 300
+    assert ada._trial_s[0] > 0.0 and ada._trial_s[1] > 0.0
+
+
+def test_specialised_kernels_equal_the_generic_ones() -> None:
+    """The update kernels compiled for one n (a compile-time constant) give bit-identical
+    models to the version compiled for every n."""
+    rng = np.random.default_rng(22)
+    for n, kw in ((1, {}), (2, dict(diag_only=False, meta=True)), (3, dict(kernel="bisquare"))):
+        X = rng.uniform(-1, 1, (400, n))
+        Y = np.c_[np.sin(3 * X[:, 0]), X.sum(axis=1) ** 2]
+        a = LWPR(n, 2, init_D=20.0, **kw)
+        b = LWPR(n, 2, init_D=20.0, **kw)
+        assert isinstance(a._entry, K.Specialised) and a._entry.n == n
+        b._entry = K.Generic
+        pa = a.partial_fit(X[:300], Y[:300])
+        pb = b.partial_fit(X[:300], Y[:300])
+        ua = np.array([a.update(x, y) for x, y in zip(X[300:], Y[300:], strict=True)])
+        ub = np.array([b.update(x, y) for x, y in zip(X[300:], Y[300:], strict=True)])
+        assert np.array_equal(pa, pb, equal_nan=True) and np.array_equal(ua, ub, equal_nan=True)
+        assert a.state_bytes() == b.state_bytes(), n
+    assert K.entry_points(K.SPECIALISED_MAX_N + 1) is K.Generic
+    assert K.entry_points(2) is K.entry_points(2)
 
 
 _PARITY = """

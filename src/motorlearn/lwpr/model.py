@@ -7,6 +7,7 @@ whole state lives in three flat buffers (see :mod:`motorlearn.lwpr._layout`).
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -72,11 +73,17 @@ INITIAL_CAPACITY = 16
 _FLOAT64 = np.dtype(np.float64)  # the native-order float64 dtype (a singleton)
 _UNIT_STRIDE = (_FLOAT64.itemsize,)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
-# times the batch length for partial_fit). update() handles one sample: a fork/join per
-# sample pays only on an idle machine and is very costly on a loaded one (OpenMP threads
-# spin at the barrier), so by default it stays serial; partial_fit forks once per batch,
-# each thread streaming the whole batch through one output's sub-model.
-PARALLEL_UPDATE_WORK = 10**12
+# times the batch length for partial_fit). partial_fit forks once per batch, each thread
+# streaming the whole batch through one output's sub-model. update() handles one sample: a
+# fork/join per sample pays on an idle machine (8-D, 2 × ~2,500 RFs: ~95 against ~115 µs)
+# but costs milliseconds on a loaded one (a descheduled thread holds up the join). So above
+# PARALLEL_UPDATE_WORK update() measures: every UPDATE_TRIAL_EVERY calls it times
+# UPDATE_TRIAL_CALLS calls each way and keeps the faster way until the next trial (both
+# give bit-identical results). PARALLEL_UPDATE_ADAPTIVE = False: always parallel there.
+PARALLEL_UPDATE_WORK = 100_000
+PARALLEL_UPDATE_ADAPTIVE = True
+UPDATE_TRIAL_EVERY = 4096
+UPDATE_TRIAL_CALLS = 24
 PARALLEL_BATCH_WORK = 2_000_000
 # batch prediction in parallel blocks of rows above this many (rows × RFs × n_in)
 PARALLEL_PREDICT_WORK = 2_000_000
@@ -197,6 +204,7 @@ class LWPR:
         self._ibuf = np.zeros((self._n_out, I_HEADER + cap), dtype=np.int64)
         self._ibuf[:, I_CAP] = cap
         self._alloc_scratch()
+        self._init_runtime()
 
     def _alloc_scratch(self) -> None:
         """Scratch of the kernels (activations, work vectors): owned here so that an
@@ -204,9 +212,15 @@ class LWPR:
         cap = int(self._ibuf[0, I_CAP])
         self._scr = np.zeros((self._n_out, int(K.scratch_size(self._n_in, cap))))
         self._ybuf = np.zeros(1)
+
+    def _init_runtime(self) -> None:
+        """What a model holds besides its state and buffers (not saved, not copied)."""
         self._entry = K.entry_points(self._n_in)  # compiled update kernels for this n_in
         self._x_shape = (self._n_in,)
         self._y_shape = (self._n_out,)
+        self._trial_i = 0  # position in the serial / parallel update() trial cycle
+        self._trial_s = [0.0, 0.0]
+        self._trial_par = False
 
     def _grow(self) -> None:
         """Double the capacity (amortised O(1) per RF), copying every field."""
@@ -276,12 +290,18 @@ class LWPR:
                   and y.strides == _UNIT_STRIDE):  # fmt: skip
             y = check_y(y, self._n_out)
         out = np.empty(self._n_out)
+        timed = -1
         if self._n_out > 1 and self._use_parallel(1, PARALLEL_UPDATE_WORK):
-            kern = self._entry.update_par
+            kern, timed = self._parallel_update_choice()
         else:
             kern = self._entry.update
         while True:
-            code = kern(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr)
+            if timed < 0:
+                code = kern(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr)
+            else:
+                t0 = time.perf_counter()
+                code = kern(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr)
+                self._trial_s[timed] += time.perf_counter() - t0
             if code == K.OK:
                 return out
             if code == K.NEED_GROW:
@@ -298,6 +318,26 @@ class LWPR:
                 f"y must satisfy |y / norm_out| <= {K.MAX_ABS:g} (larger values overflow "
                 f"the learning statistics; rescale with norm_out), got {y!r}"
             )
+
+    def _parallel_update_choice(self) -> tuple[Any, int]:
+        """The update kernel for this call (serial or one thread per output) and the slot
+        its time is added to (0 serial, 1 parallel; -1 outside a trial): see
+        PARALLEL_UPDATE_ADAPTIVE."""
+        if not PARALLEL_UPDATE_ADAPTIVE:
+            return self._entry.update_par, -1
+        i = self._trial_i
+        self._trial_i = i + 1 if i + 1 < UPDATE_TRIAL_EVERY else 0
+        n = UPDATE_TRIAL_CALLS
+        if i >= 2 * n:
+            if i == 2 * n:  # the trial is over: decide for the calls up to the next one
+                self._trial_par = self._trial_s[1] < self._trial_s[0]
+            return (self._entry.update_par if self._trial_par else self._entry.update), -1
+        if i == 0:
+            self._trial_s = [0.0, 0.0]
+        par = i >= n
+        # the first quarter of each block is not timed (threads waking up, caches)
+        timed = int(par) if i % n >= n // 4 else -1
+        return (self._entry.update_par if par else self._entry.update), timed
 
     def partial_fit(self, X: Any, Y: Any) -> np.ndarray:
         """Learn the rows of X (N, n_in), Y (N, n_out) (or (N,) when n_out == 1) in order.
@@ -581,6 +621,7 @@ class LWPR:
             cap *= 2
         self._fbuf, self._ibuf = lio.expand_arrays(fl, il, n_in, cap)
         self._alloc_scratch()
+        self._init_runtime()
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the model to ``path`` (.npz, versioned, lossless, checksummed, atomic)."""
