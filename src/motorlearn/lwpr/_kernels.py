@@ -16,8 +16,8 @@ import functools
 import math
 
 import numpy as np
-from numba import njit, prange, types
-from numba.extending import overload
+from numba import carray, njit, prange, types
+from numba.extending import intrinsic, overload
 
 from ._layout import (
     F_ALPHA,
@@ -115,6 +115,47 @@ def _dim_overload(nd):
         n = len(nd)
         return lambda nd: n
     return None
+
+
+# --------------------------------------------------------------------------- borrowed views
+#
+# numba counts references to arrays: every array a compiled function receives is increfed on
+# entry and decrefed on exit (also when inlined), with an atomic operation on the array's
+# meminfo. An RF update touches its 5 arrays that way about 7 times (cross task: ~15% of the
+# time per sample). ``borrow(a)`` is a view of a C-contiguous array without a meminfo, whose
+# reference counting is a null test; the kernels of one update run on such views of the
+# model's buffers, which the entry point's own arguments keep alive for the whole call.
+
+
+@intrinsic
+def _data_pointer(typingctx, arr):
+    """The data pointer of an array, as a typed pointer."""
+    sig = types.CPointer(arr.dtype)(arr)
+
+    def codegen(context, builder, signature, args):
+        return context.make_array(signature.args[0])(context, builder, args[0]).data
+
+    return sig, codegen
+
+
+def borrow(a):
+    """A view of the C-contiguous array ``a`` that is not reference counted (compiled
+    code; in Python ``a`` itself). Valid while ``a`` is."""
+    return a
+
+
+@overload(borrow, jit_options={"cache": True})
+def _borrow_overload(a):
+    if isinstance(a, types.Array):
+        if a.layout == "C":
+            return lambda a: carray(_data_pointer(a), a.shape)
+        return lambda a: a  # (not C-contiguous: left as it is)
+    return None
+
+
+@njit(cache=True, inline="always")
+def _borrow_all(a, b, c, d, e, f, g):
+    return borrow(a), borrow(b), borrow(c), borrow(d), borrow(e), borrow(f), borrow(g)
 
 
 # --------------------------------------------------------------------------- scratch layout
@@ -242,7 +283,7 @@ def all_distances(row, fb, fs, K, xn, nd, diag_only, q):
 # --------------------------------------------------------------------------- derivatives
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dist_derivatives_flat(row, bM, bD, ws, nd, dwdq, ddwdqdq, gamma, diag_only, meta):
     """Derivatives of w and of the penalty J₂ = γ Σ D_ij² with respect to the upper M.
 
@@ -429,7 +470,7 @@ def rf_move(row, irow, n, cap, src, dst):
     irow[I_HEADER + dst] = irow[I_HEADER + src]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws):
     """Update RF k with (xn, yn) at activation w (LWPR Tables 3-5 and sec. 3).
 
@@ -881,6 +922,7 @@ def _update_precheck(ibuf, hp, x, y, n, n_out):
 
 @njit(cache=True)
 def _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd):
+    fbuf, ibuf, hp, x, y, out, scr = _borrow_all(fbuf, ibuf, hp, x, y, out, scr)
     n = dim(nd)
     n_out = int(hp[HP_N_OUT])
     code = _update_precheck(ibuf, hp, x, y, n, n_out)
@@ -893,6 +935,7 @@ def _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd):
 
 @njit(cache=True, parallel=True)
 def _update_parallel(fbuf, ibuf, hp, x, y, out, scr, nd):
+    fbuf, ibuf, hp, x, y, out, scr = _borrow_all(fbuf, ibuf, hp, x, y, out, scr)
     n = dim(nd)
     n_out = int(hp[HP_N_OUT])
     code = _update_precheck(ibuf, hp, x, y, n, n_out)
@@ -958,6 +1001,7 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
 
 @njit(cache=True)
 def _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
+    fbuf, ibuf, hp, X, Y, out, scr = _borrow_all(fbuf, ibuf, hp, X, Y, out, scr)
     n_out = int(hp[HP_N_OUT])
     for o in range(n_out):
         _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out)
@@ -965,6 +1009,7 @@ def _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
 
 @njit(cache=True, parallel=True)
 def _fit_parallel(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
+    fbuf, ibuf, hp, X, Y, out, scr = _borrow_all(fbuf, ibuf, hp, X, Y, out, scr)
     n_out = int(hp[HP_N_OUT])
     for o in prange(n_out):
         _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out)
