@@ -270,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n8", type=int, default=50_000, help="8-D updates streamed before timing")
     args = ap.parse_args(argv)
     quick = args.quick
-    repeat = 1 if quick else 3
+    repeat = 1 if quick else 5
     results: dict[str, Any] = {"quick": quick}
 
     t0 = time.perf_counter()

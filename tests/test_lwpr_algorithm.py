@@ -539,7 +539,9 @@ def test_adaptive_parallel_update_times_both_ways_and_changes_nothing(
     # 6 trials of 8 + 8 calls; between trials the faster way: both ways ran at least 48 times
     assert calls["serial"] >= 48 and calls["parallel"] >= 48
     assert calls["serial"] + calls["parallel"] >= 300
-    assert ada._trial_s[0] > 0.0 and ada._trial_s[1] > 0.0
+    # the last trial timed the second half of each block of 8
+    assert len(ada._trial_s[0]) == 4 and len(ada._trial_s[1]) == 4
+    assert min(ada._trial_s[0]) > 0.0 and min(ada._trial_s[1]) > 0.0
 
 
 def test_specialised_kernels_equal_the_generic_ones() -> None:

@@ -77,9 +77,10 @@ _UNIT_STRIDE = (_FLOAT64.itemsize,)
 # streaming the whole batch through one output's sub-model. update() handles one sample: a
 # fork/join per sample pays on an idle machine (8-D, 2 × ~2,500 RFs: ~95 against ~115 µs)
 # but costs milliseconds on a loaded one (a descheduled thread holds up the join). So above
-# PARALLEL_UPDATE_WORK update() measures: every UPDATE_TRIAL_EVERY calls it times
-# UPDATE_TRIAL_CALLS calls each way and keeps the faster way until the next trial (both
-# give bit-identical results). PARALLEL_UPDATE_ADAPTIVE = False: always parallel there.
+# PARALLEL_UPDATE_WORK update() measures: every UPDATE_TRIAL_EVERY calls it makes
+# UPDATE_TRIAL_CALLS calls each way, times the second half of each and keeps the way with
+# the smaller median until the next trial (both give bit-identical results).
+# PARALLEL_UPDATE_ADAPTIVE = False: always parallel there.
 PARALLEL_UPDATE_WORK = 100_000
 PARALLEL_UPDATE_ADAPTIVE = True
 UPDATE_TRIAL_EVERY = 4096
@@ -219,7 +220,7 @@ class LWPR:
         self._x_shape = (self._n_in,)
         self._y_shape = (self._n_out,)
         self._trial_i = 0  # position in the serial / parallel update() trial cycle
-        self._trial_s = [0.0, 0.0]
+        self._trial_s: list[list[float]] = [[], []]  # per-call seconds, serial / parallel
         self._trial_par = False
 
     def _grow(self) -> None:
@@ -301,7 +302,7 @@ class LWPR:
             else:
                 t0 = time.perf_counter()
                 code = kern(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr)
-                self._trial_s[timed] += time.perf_counter() - t0
+                self._trial_s[timed].append(time.perf_counter() - t0)
             if code == K.OK:
                 return out
             if code == K.NEED_GROW:
@@ -330,13 +331,15 @@ class LWPR:
         n = UPDATE_TRIAL_CALLS
         if i >= 2 * n:
             if i == 2 * n:  # the trial is over: decide for the calls up to the next one
-                self._trial_par = self._trial_s[1] < self._trial_s[0]
+                # (medians: a call held up by the scheduler must not decide)
+                ser, par = (float(np.median(t)) if t else np.inf for t in self._trial_s)
+                self._trial_par = par < ser
             return (self._entry.update_par if self._trial_par else self._entry.update), -1
         if i == 0:
-            self._trial_s = [0.0, 0.0]
+            self._trial_s = [[], []]
         par = i >= n
-        # the first quarter of each block is not timed (threads waking up, caches)
-        timed = int(par) if i % n >= n // 4 else -1
+        # the first half of each block is not timed (threads waking up, caches)
+        timed = int(par) if i % n >= n // 2 else -1
         return (self._entry.update_par if par else self._entry.update), timed
 
     def partial_fit(self, X: Any, Y: Any) -> np.ndarray:
