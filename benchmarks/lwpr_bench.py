@@ -9,7 +9,8 @@ Tasks
   f(x) = sin(x1 + x2) cos(x3) + 0.5 tanh(x4 x5) + 0.1 (x6 + x7 + x8)  (+ N(0, 0.05²) each),
   init_D = 3 I and otherwise library defaults, streamed for 50,000 updates; then the
   per-update cost is measured on the grown model (about 2,000 RFs per output is the
-  regime of the C-library figure).
+  regime of the C-library figure); each timed copy of it first takes 200 untimed updates
+  (the first updates after a deep copy are slower).
 
 Per task: µs per sample through update() (one Python call per sample) and through
 partial_fit() (one call per batch), µs per prediction one sample at a time and in one
@@ -124,9 +125,11 @@ def time_model(
     Y: np.ndarray,
     Xq: np.ndarray,
     repeat: int,
+    warm: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[dict[str, Any]]:
     """Per-sample costs: learning (X, Y) on copies of ``model``, then predicting Xq with the
-    trained copy (the model passed in is left as it was)."""
+    trained copy (the model passed in is left as it was). With ``warm`` = (Xw, Yw), every
+    copy first learns those samples, untimed (see ``main``)."""
     n = X.shape[0]
     rows: list[dict[str, Any]] = []
 
@@ -134,10 +137,18 @@ def time_model(
         for i in range(n):
             m.update(X[i], Y[i])
 
-    copies = [copy.deepcopy(model) for _ in range(repeat)]
+    def fresh_copies() -> list[LWPR]:
+        out = [copy.deepcopy(model) for _ in range(repeat)]
+        if warm is not None:
+            for m in out:
+                for i in range(warm[0].shape[0]):
+                    m.update(warm[0][i], warm[1][i])
+        return out
+
+    copies = fresh_copies()
     it = iter(copies)
     t_up = best_of(lambda: loop_update(next(it)), repeat) / n
-    copies = [copy.deepcopy(model) for _ in range(repeat)]
+    copies = fresh_copies()
     it = iter(copies)
     t_pf = best_of(lambda: next(it).partial_fit(X, Y), repeat) / n
     trained = copies[-1]
@@ -304,7 +315,12 @@ def main(argv: list[str] | None = None) -> int:
     tracemalloc.stop()
     n_time = 100 if quick else 1_000
     X8, Y8 = smooth8(rng8, n_time, args.range8)
-    rows += time_model("smooth8", model8, X8, Y8, X8[: min(n_time, 500)], repeat)
+    # Each timed copy of the grown model first takes 200 updates, untimed: the first few
+    # hundred updates of a freshly deep-copied 30 MB model run ~15-25% slower (measured:
+    # 123-133 against 106-110 µs per update in the following windows), which is the copy's
+    # cost, not the steady streaming cost the task asks for.
+    warm8 = smooth8(np.random.default_rng(88), 200, args.range8)
+    rows += time_model("smooth8", model8, X8, Y8, X8[: min(n_time, 500)], repeat, warm8)
     # the same with the core's thread-parallel switch disabled (one thread): does it pay?
     switches = ("PARALLEL_UPDATE_WORK", "PARALLEL_BATCH_WORK", "PARALLEL_PREDICT_WORK")
     saved = {k: getattr(_model_module, k) for k in switches if hasattr(_model_module, k)}
@@ -312,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             for k in saved:
                 setattr(_model_module, k, 2**62)
-            serial = time_model("smooth8", model8, X8, Y8, X8[: min(n_time, 500)], repeat)
+            serial = time_model("smooth8", model8, X8, Y8, X8[: min(n_time, 500)], repeat, warm8)
         finally:
             for k, v in saved.items():
                 setattr(_model_module, k, v)
@@ -324,7 +340,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"LWPR speed benchmark ({'--quick' if quick else 'full'}; best of {repeat}; "
         f"cross: {epochs} epochs x 500, timed from an empty model; smooth8: timed on the "
-        f"model after {n8} streamed updates, {n_time} more samples)"
+        f"model after {n8} streamed updates and 200 untimed ones per copy, {n_time} more "
+        f"samples)"
     )
     version = code_version()
     results["code_version"] = version
