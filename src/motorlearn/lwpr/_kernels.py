@@ -795,8 +795,8 @@ def q_limit(cut, kind):
 def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     """One update of a sub-model (one output); returns (prediction before, max activation).
 
-    ``act`` is scratch (3, cap) for w, dw/dq, d²w/dq². The caller guarantees n_rfs < cap
-    (room for one new RF).
+    ``act`` is scratch (3, cap) (rows 0 and 1: q and index of the RFs that can be active).
+    The caller guarantees n_rfs < cap (room for one new RF).
     """
     n = dim(nd)
     K = irow[I_NRFS]
@@ -807,16 +807,23 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     kind = int(hp[HP_KERNEL])
     cut = hp[HP_UPDATE_CUTOFF]
     qlim = q_limit(cut, kind)
-    # activations: the kernel is monotone in q, so best / second best follow from q
+    # activations: the kernel is monotone in q, so best / second best follow from q. The
+    # RFs that can be active (q < qlim) are listed in index order in act[0] (q) and act[1]
+    # (k), so that the loops after this one visit them only (8-D, ~2,500 RFs per output:
+    # ~75 of them).
     best = -1
     qbest = np.inf
     second = -1
     q2 = np.inf
+    m = 0
     for k in range(K):
         q = rf_distance(row, fb, fs, k, xn, nd, diag_only)
         if not q == q:
             q = np.inf
-        act[0, k] = q
+        if q < qlim:
+            act[0, m] = q
+            act[1, m] = k
+            m += 1
         if q < qbest:
             second = best
             q2 = qbest
@@ -827,27 +834,20 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
             q2 = q
     wbest = kernel_w(qbest, kind) if best >= 0 else 0.0
     w2 = kernel_w(q2, kind) if second >= 0 else 0.0
-    for k in range(K):
-        q = act[0, k]
-        if q < qlim:
-            w = kernel_w(q, kind)
-            d1, d2 = kernel_dw(q, w, kind)
-            act[0, k] = w
-            act[1, k] = d1
-            act[2, k] = d2
-        else:
-            act[0, k] = 0.0
     ysum = 0.0
     wsum = 0.0
     ftr = fb[F_TRUST]
-    for k in range(K):
-        w = act[0, k]
+    for j in range(m):  # in index order, as the reference
+        q = act[0, j]
+        k = int(act[1, j])
+        w = kernel_w(q, kind)
         if w > cut:
+            d1, d2 = kernel_dw(q, w, kind)
             if row[ftr + k * fs[F_TRUST]] != 0.0:
                 yp_k, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
                 ysum += w * yp_k
                 wsum += w
-            rf_update(row, irow, fb, fs, k, w, act[1, k], act[2, k], xn, yn, nd, hp, ws)
+            rf_update(row, irow, fb, fs, k, w, d1, d2, xn, yn, nd, hp, ws)
     pred = ysum / wsum if wsum > 0.0 else np.nan
     # add an RF (LWPR sec. 3.3)
     w_gen = hp[HP_W_GEN]
