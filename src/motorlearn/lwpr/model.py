@@ -78,13 +78,15 @@ _UNIT_STRIDE = (_FLOAT64.itemsize,)
 # fork/join per sample pays on an idle machine (8-D, 2 × ~2,500 RFs: ~95 against ~115 µs)
 # but costs milliseconds on a loaded one (a descheduled thread holds up the join). So above
 # PARALLEL_UPDATE_WORK update() measures: every UPDATE_TRIAL_EVERY calls it makes
-# UPDATE_TRIAL_CALLS calls each way, times the second half of each and keeps the way with
-# the smaller median until the next trial (both give bit-identical results).
-# PARALLEL_UPDATE_ADAPTIVE = False: always parallel there.
+# UPDATE_TRIAL_CALLS calls each way, times the second half of each, and until the next
+# trial runs in parallel only if that median is below UPDATE_PARALLEL_GAIN times the serial
+# one (the parallel time varies more with the machine's load; both give bit-identical
+# results). PARALLEL_UPDATE_ADAPTIVE = False: always parallel there.
 PARALLEL_UPDATE_WORK = 100_000
 PARALLEL_UPDATE_ADAPTIVE = True
-UPDATE_TRIAL_EVERY = 4096
-UPDATE_TRIAL_CALLS = 24
+UPDATE_TRIAL_EVERY = 2048
+UPDATE_TRIAL_CALLS = 48
+UPDATE_PARALLEL_GAIN = 0.85
 PARALLEL_BATCH_WORK = 2_000_000
 # batch prediction in parallel blocks of rows above this many (rows × RFs × n_in)
 PARALLEL_PREDICT_WORK = 2_000_000
@@ -333,7 +335,7 @@ class LWPR:
             if i == 2 * n:  # the trial is over: decide for the calls up to the next one
                 # (medians: a call held up by the scheduler must not decide)
                 ser, par = (float(np.median(t)) if t else np.inf for t in self._trial_s)
-                self._trial_par = par < ser
+                self._trial_par = par < UPDATE_PARALLEL_GAIN * ser
             return (self._entry.update_par if self._trial_par else self._entry.update), -1
         if i == 0:
             self._trial_s = [[], []]
