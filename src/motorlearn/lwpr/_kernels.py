@@ -170,13 +170,13 @@ WS_VECS = 9
 @njit(cache=True)
 def scratch_size(n, cap):
     """Length of one output's row of the model-owned scratch buffer (not state)."""
-    return n + 3 * cap + WS_MATS * n * n + WS_VECS * n
+    return n + 2 * cap + WS_MATS * n * n + WS_VECS * n
 
 
 @njit(cache=True)
 def _scratch(srow, n, cap):
-    """Views of one scratch row: xn (n), act (3, cap), ws."""
-    return srow[:n], srow[n : n + 3 * cap].reshape((3, cap)), srow[n + 3 * cap :]
+    """Views of one scratch row: xn (n), act (2, cap), ws."""
+    return srow[:n], srow[n : n + 2 * cap].reshape((2, cap)), srow[n + 2 * cap :]
 
 
 @njit(cache=True)
@@ -795,7 +795,7 @@ def q_limit(cut, kind):
 def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     """One update of a sub-model (one output); returns (prediction before, max activation).
 
-    ``act`` is scratch (3, cap) (rows 0 and 1: q and index of the RFs that can be active).
+    ``act`` is scratch (2, cap): q and index of the RFs that can be active.
     The caller guarantees n_rfs < cap (room for one new RF).
     """
     n = dim(nd)

@@ -75,7 +75,7 @@ _UNIT_STRIDE = (_FLOAT64.itemsize,)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
 # times the batch length for partial_fit). partial_fit forks once per batch, each thread
 # streaming the whole batch through one output's sub-model. update() handles one sample: a
-# fork/join per sample pays on an idle machine (8-D, 2 × ~2,500 RFs: ~95 against ~115 µs)
+# fork/join per sample pays on an idle machine (8-D, 2 × ~2,500 RFs: up to ~20% faster)
 # but costs milliseconds on a loaded one (a descheduled thread holds up the join). So above
 # PARALLEL_UPDATE_WORK update() measures: every UPDATE_TRIAL_EVERY calls it makes
 # UPDATE_TRIAL_CALLS calls each way, times the second half of each, and until the next
