@@ -90,6 +90,10 @@ ONE_MINUS_H_FLOOR = 1e-4  # guards the leave-one-out factor 1/(1-h)
 # Largest accepted |x / norm_in| and |y / norm_out|: the PLS and gradient statistics hold
 # products of up to four such values (e.g. r = Σ w² e_cv² s²), which must not overflow.
 MAX_ABS = 1e50
+# An RF whose metric has collapsed, some |M_ii| below this fraction of the same pivot of
+# init_D's Cholesky factor (wider than 100 times init_D's RF along some direction), is
+# removed; see submodel_update. 0 switches the rule off.
+COLLAPSED_M_RATIO = 0.01
 
 
 # --------------------------------------------------------------------------- input dimension
@@ -849,6 +853,39 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
                 wsum += w
             rf_update(row, irow, fb, fs, k, w, d1, d2, xn, yn, nd, hp, ws)
     pred = ysum / wsum if wsum > 0.0 else np.nan
+    # Remove the RFs this update has collapsed (this library's rule; the reference has
+    # none). The leave-one-out gradient of M_ii is proportional to M_ii, so M_ii -> 0 is an
+    # absorbing state: an RF centred on a thin ridge can widen along it without bound
+    # (cross task, seed 4: M22 from 3.6 to 7e-71), and its activation then exceeds w_gen
+    # over the whole strip, so no RF is ever created there again. Removed, the region gets
+    # new RFs by the w_gen rule. Descending k, so moving the last RF into a freed slot
+    # never skips a candidate; counted in n_pruned.
+    if COLLAPSED_M_RATIO > 0.0 and hp[HP_UPDATE_D] != 0.0:
+        _, _, _, hM, _ = _hp_bases(n, int(hp[HP_N_OUT]))
+        for j in range(m - 1, -1, -1):
+            k = int(act[1, j])
+            if not kernel_w(act[0, j], kind) > cut:
+                continue  # not updated
+            collapsed = False
+            for i in range(n):
+                if abs(row[fb[F_MG] + k * fs[F_MG] + i]) < COLLAPSED_M_RATIO * abs(hp[hM + i * (n + 1)]):
+                    collapsed = True
+            if not collapsed:
+                continue
+            last = K - 1
+            if k != last:
+                rf_move(row, irow, n, cap, last, k)
+            K = last
+            irow[I_NRFS] = K
+            irow[I_NPRUNED] += 1
+            if best == k:  # the second best takes its place
+                best, wbest, second, w2 = second, w2, -1, 0.0
+            elif second == k:
+                second, w2 = -1, 0.0
+            if best == last:
+                best = k
+            if second == last:
+                second = k
     # add an RF (LWPR sec. 3.3)
     w_gen = hp[HP_W_GEN]
     if not wbest > w_gen:
