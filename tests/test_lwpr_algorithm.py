@@ -250,25 +250,26 @@ def test_pruning_removes_the_narrower_of_two_overlapping_rfs(narrow_first: bool)
 @pytest.mark.parametrize("update_D", [True, False])
 def test_an_rf_whose_metric_collapsed_is_removed(update_D: bool) -> None:
     """With distance-metric adaptation on, an RF that an update leaves with some |M_ii|
-    below COLLAPSED_M_RATIO of init_D's pivot is removed (M_ii -> 0 is absorbing for the
+    below collapse_ratio (0.01) of init_D's pivot is removed (M_ii -> 0 is absorbing for the
     leave-one-out gradient); other RFs, and models with update_D off, are left alone."""
     from motorlearn.lwpr._layout import F_C, F_MG
 
     m = LWPR(2, 1, init_D=25.0, w_gen=0.2, update_D=update_D)
+    assert m.collapse_ratio == 0.01
     for x in ([0.0, 0.0], [0.6, 0.0], [0.0, 0.6]):
         m.update(x, 1.0)
     assert m.n_rfs == (3,)
     cap = int(m._ibuf[0, 3])
     mg = field_view(m._fbuf[0], F_MG, 2, cap)
     centres = field_view(m._fbuf[0], F_C, 2, cap)[:3].copy()
-    mg[0, 1] = 0.9 * K.COLLAPSED_M_RATIO * 5.0  # RF 0 now infinitely wide along x2, or nearly
-    mg[2, 0] = 1.1 * K.COLLAPSED_M_RATIO * 5.0  # RF 2 just above the limit
+    mg[0, 1] = 0.9 * 0.01 * 5.0  # RF 0 now infinitely wide along x2, or nearly
+    mg[2, 0] = 1.1 * 0.01 * 5.0  # RF 2 just above the limit
     m.update([0.0, 0.0], 1.0)  # updates RF 0 (w = 1) and RF 2 (w > 0.001)
     rf = m.rfs(0)
     c = np.array(rf.centers)
     mgs = np.sqrt(np.array(rf.D)[:, [0, 1], [0, 1]])
     kept2 = int(np.flatnonzero(np.all(c == centres[2], axis=1))[0])
-    assert mgs[kept2, 0] == pytest.approx(1.1 * K.COLLAPSED_M_RATIO * 5.0)  # RF 2 kept
+    assert mgs[kept2, 0] == pytest.approx(1.1 * 0.01 * 5.0)  # RF 2 kept
     if update_D:
         # RF 0 removed; no other RF covers (0, 0) above w_gen, so a fresh one is made there
         assert m.n_rfs == (3,) and m.n_pruned == (1,)
@@ -276,7 +277,7 @@ def test_an_rf_whose_metric_collapsed_is_removed(update_D: bool) -> None:
         assert mgs[k0].tolist() == [5.0, 5.0] and np.array(rf.n_data)[k0] < 1.0
     else:
         assert m.n_rfs == (3,) and m.n_pruned == (0,)
-        assert mgs[0, 1] == pytest.approx(0.9 * K.COLLAPSED_M_RATIO * 5.0)
+        assert mgs[0, 1] == pytest.approx(0.9 * 0.01 * 5.0)
 
 
 def test_collapsed_rf_removal_fixes_the_cross_ridge_at_seed_4() -> None:
@@ -295,7 +296,16 @@ def test_collapsed_rf_removal_fixes_the_cross_ridge_at_seed_4() -> None:
     nmse = np.mean((p - cross(G)) ** 2) / np.var(cross(G))
     assert nmse < 0.04
     mg = np.abs(np.array(m.rfs(0).M)[:, [0, 1], [0, 1]])
-    assert mg.min() >= K.COLLAPSED_M_RATIO * 5.0
+    assert mg.min() >= 0.01 * 5.0
+    off = LWPR(2, 1, init_D=25.0, init_alpha=250.0, w_gen=0.2, diag_only=False, meta=True,
+               collapse_ratio=0.0)  # fmt: skip
+    order_rng = np.random.default_rng(10_004)
+    for _ in range(20):
+        o = order_rng.permutation(500)
+        off.partial_fit(X[o], y[o])
+    p = off.predict(G)[:, 0]
+    assert np.mean((p - cross(G)) ** 2) / np.var(cross(G)) > 0.1  # the reference's rule set
+    assert np.abs(np.array(off.rfs(0).M)[:, [0, 1], [0, 1]]).min() < 1e-30
 
 
 def test_default_w_prune_is_the_documented_0_9() -> None:

@@ -151,7 +151,7 @@ def test_file_is_a_portable_npz_with_version_and_checksum(tmp_path) -> None:
     m.save(p)
     with np.load(p, allow_pickle=False) as z:  # plain arrays, no pickled objects
         assert str(z["kind"]) == lio.FORMAT_KIND
-        assert int(z["format_version"]) == lio.FORMAT_VERSION == 1
+        assert int(z["format_version"]) == lio.FORMAT_VERSION == 2
         assert z["hp"].dtype == np.float64 and z["i0"].dtype == np.int64
         assert len(str(z["sha256"])) == 64
 
@@ -180,8 +180,10 @@ def test_damaged_foreign_and_wrong_version_files_raise_format_error(tmp_path) ->
     cases["empty"] = tmp_path / "empty.npz"
     (tmp_path / "text.npz").write_text("not a model")
     cases["text"] = tmp_path / "text.npz"
-    _rewrite(good, tmp_path / "v2.npz", format_version=np.array(2))
-    cases["version 2"] = tmp_path / "v2.npz"
+    _rewrite(good, tmp_path / "v3.npz", format_version=np.array(3))
+    cases["version 3"] = tmp_path / "v3.npz"
+    _rewrite(good, tmp_path / "v1.npz", format_version=np.array(1))  # v2 hp under a v1 label
+    cases["version 1 with a version 2 layout"] = tmp_path / "v1.npz"
     _rewrite(good, tmp_path / "kind.npz", kind=np.array("something.else"))
     cases["kind"] = tmp_path / "kind.npz"
     hp = np.load(good)["hp"].copy()
@@ -190,7 +192,8 @@ def test_damaged_foreign_and_wrong_version_files_raise_format_error(tmp_path) ->
     cases["checksum"] = tmp_path / "sum.npz"
     np.save(tmp_path / "arr.npy", np.zeros(3))
     cases["plain npy"] = tmp_path / "arr.npy"
-    messages = {"version 2": "format_version 2", "kind": "kind", "checksum": "checksum"}
+    messages = {"version 3": "format_version 3", "kind": "kind", "checksum": "checksum",
+                "version 1 with a version 2 layout": "hyper-parameter array"}
     for label, path in cases.items():
         with pytest.raises(LWPRFormatError, match=messages.get(label)):
             LWPR.load(path)
@@ -242,3 +245,31 @@ def test_npz_members_are_plain_zip_entries(tmp_path) -> None:
     assert LWPR.load(p).state_bytes() == lio.state_bytes_from(
         *lio.from_state_dict(np.load(buf, allow_pickle=False))
     )
+
+
+def test_version_1_files_load_with_collapse_ratio_off(tmp_path) -> None:
+    """A file written before collapse_ratio existed (format 1: hp without its slot, checksum
+    over version 1) loads with collapse_ratio = 0, the rule set it was trained with, and
+    then continues exactly as a model with collapse_ratio = 0 does."""
+    import hashlib
+
+    from motorlearn.lwpr._layout import HP_COLLAPSE_RATIO
+
+    m = _trained("matlab", 300)
+    m.collapse_ratio = 0.0
+    d = m.__getstate__()
+    hp1 = np.delete(d["hp"], HP_COLLAPSE_RATIO)
+    fl = [d[f"f{o}"] for o in range(m.n_out)]
+    il = [d[f"i{o}"] for o in range(m.n_out)]
+    digest = hashlib.sha256(lio.state_bytes_from(m.n_in, m.n_out, hp1, fl, il, 1)).hexdigest()
+    d1 = dict(d, format_version=np.array(1, dtype=np.int64), hp=hp1, sha256=np.array(digest))
+    p = tmp_path / "v1.npz"
+    with open(p, "wb") as fh:
+        np.savez(fh, **d1)
+    old = LWPR.load(p)
+    assert old.collapse_ratio == 0.0 and old.state_bytes() == m.state_bytes()
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-1, 1, (200, m.n_in))
+    Y = np.column_stack([np.sin(X.sum(axis=1)), X[:, 0] * X[:, 1]])
+    assert np.array_equal(old.partial_fit(X, Y), m.partial_fit(X, Y), equal_nan=True)
+    assert old.state_bytes() == m.state_bytes()

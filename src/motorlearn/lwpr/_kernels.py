@@ -51,6 +51,7 @@ from ._layout import (
     F_U,
     HP_ADD_THRESHOLD,
     HP_BASE,
+    HP_COLLAPSE_RATIO,
     HP_DIAG_ONLY,
     HP_FINAL_LAMBDA,
     HP_INIT_LAMBDA,
@@ -90,10 +91,6 @@ ONE_MINUS_H_FLOOR = 1e-4  # guards the leave-one-out factor 1/(1-h)
 # Largest accepted |x / norm_in| and |y / norm_out|: the PLS and gradient statistics hold
 # products of up to four such values (e.g. r = Σ w² e_cv² s²), which must not overflow.
 MAX_ABS = 1e50
-# An RF whose metric has collapsed, some |M_ii| below this fraction of the same pivot of
-# init_D's Cholesky factor (wider than 100 times init_D's RF along some direction), is
-# removed; see submodel_update. 0 switches the rule off.
-COLLAPSED_M_RATIO = 0.01
 
 
 # --------------------------------------------------------------------------- input dimension
@@ -860,7 +857,8 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     # over the whole strip, so no RF is ever created there again. Removed, the region gets
     # new RFs by the w_gen rule. Descending k, so moving the last RF into a freed slot
     # never skips a candidate; counted in n_pruned.
-    if COLLAPSED_M_RATIO > 0.0 and hp[HP_UPDATE_D] != 0.0:
+    ratio = hp[HP_COLLAPSE_RATIO]  # (an RF wider than 1/ratio times init_D's along some axis)
+    if ratio > 0.0 and hp[HP_UPDATE_D] != 0.0:
         _, _, _, hM, _ = _hp_bases(n, int(hp[HP_N_OUT]))
         for j in range(m - 1, -1, -1):
             k = int(act[1, j])
@@ -868,7 +866,7 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
                 continue  # not updated
             collapsed = False
             for i in range(n):
-                if abs(row[fb[F_MG] + k * fs[F_MG] + i]) < COLLAPSED_M_RATIO * abs(hp[hM + i * (n + 1)]):
+                if abs(row[fb[F_MG] + k * fs[F_MG] + i]) < ratio * abs(hp[hM + i * (n + 1)]):
                     collapsed = True
             if not collapsed:
                 continue

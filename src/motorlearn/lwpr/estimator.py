@@ -48,6 +48,7 @@ _CORE_PARAMS = (
     "tau_lambda",
     "init_S2",
     "add_threshold",
+    "collapse_ratio",
     "kernel",
     "norm_in",
     "norm_out",
@@ -76,7 +77,8 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
     Parameters
     ----------
     init_D, init_alpha, w_gen, w_prune, diag_only, update_D, meta, meta_rate, penalty,
-    init_lambda, final_lambda, tau_lambda, init_S2, add_threshold, kernel, norm_in, norm_out
+    init_lambda, final_lambda, tau_lambda, init_S2, add_threshold, collapse_ratio, kernel,
+    norm_in, norm_out
         The LWPR hyper-parameters, same names, meanings and defaults as
         :class:`motorlearn.lwpr.LWPR` (see that class).
         They are stored as given and validated by the core at ``fit``.
@@ -121,6 +123,7 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
         tau_lambda: float = 0.9999,
         init_S2: float = 1e-10,
         add_threshold: float = 0.5,
+        collapse_ratio: float = 0.01,
         kernel: str = "gaussian",
         norm_in: Any = 1.0,
         norm_out: Any = 1.0,
@@ -143,6 +146,7 @@ class LWPRRegressor(RegressorMixin, BaseEstimator):
         self.tau_lambda = tau_lambda
         self.init_S2 = init_S2
         self.add_threshold = add_threshold
+        self.collapse_ratio = collapse_ratio
         self.kernel = kernel
         self.norm_in = norm_in
         self.norm_out = norm_out

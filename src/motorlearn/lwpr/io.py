@@ -1,10 +1,10 @@
 """State serialisation of LWPR: canonical bytes, pickling support and the .npz file format.
 
-File format (version 1): an uncompressed NumPy ``.npz`` archive (portable: little-endian
+File format (version 2): an uncompressed NumPy ``.npz`` archive (portable: little-endian
 float64/int64 arrays, no pickled objects) with the members
 
 ``kind``            "motorlearn.lwpr.LWPR"
-``format_version``  int64 scalar, currently 1
+``format_version``  int64 scalar, currently 2 (version 1 files are read too)
 ``n_in``, ``n_out`` int64 scalars
 ``hp``              float64 hyper-parameter array (layout in ``_layout``)
 ``f{o}``            float64 RF fields of output o, field-major with capacity = n_rfs[o]
@@ -31,6 +31,7 @@ import numpy as np
 from . import parameters as prm
 from ._layout import (
     HP_ADD_THRESHOLD,
+    HP_COLLAPSE_RATIO,
     HP_DIAG_ONLY,
     HP_FINAL_LAMBDA,
     HP_INIT_LAMBDA,
@@ -59,7 +60,11 @@ from ._layout import (
 )
 
 FORMAT_KIND = "motorlearn.lwpr.LWPR"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+# Version 1 had no collapse_ratio (slot HP_COLLAPSE_RATIO of hp). Its files are read and
+# given collapse_ratio = 0, the behaviour they were written with, so that further updates
+# continue exactly as before.
+READABLE_VERSIONS = (1, 2)
 
 
 class LWPRFormatError(ValueError):
@@ -99,11 +104,13 @@ def expand_arrays(fl: list, il: list, n_in: int, cap: int) -> tuple[np.ndarray, 
     return fbuf, ibuf
 
 
-def state_bytes_from(n_in: int, n_out: int, hp: np.ndarray, fl: list, il: list) -> bytes:
-    """Canonical byte string of a state given in compact form."""
+def state_bytes_from(n_in: int, n_out: int, hp: np.ndarray, fl: list, il: list,
+                     version: int = FORMAT_VERSION) -> bytes:  # fmt: skip
+    """Canonical byte string of a state given in compact form (``hp`` in the layout of
+    ``version``)."""
     h = io.BytesIO()
     h.write(FORMAT_KIND.encode())
-    h.write(np.array([FORMAT_VERSION, n_in, n_out], dtype="<i8").tobytes())
+    h.write(np.array([version, n_in, n_out], dtype="<i8").tobytes())
     h.write(np.ascontiguousarray(hp, dtype="<f8").tobytes())
     for f, i in zip(fl, il, strict=True):
         h.write(np.ascontiguousarray(i, dtype="<i8").tobytes())
@@ -127,6 +134,8 @@ def validate_content(n_in: int, n_out: int, hp: np.ndarray, fl: list, il: list) 
     prm.check_real("add_threshold", hp[HP_ADD_THRESHOLD], low=0.0)
     prm.check_real("meta_rate", hp[HP_META_RATE], low=0.0)
     prm.check_real("update cutoff", hp[HP_UPDATE_CUTOFF], low=0.0, high=1.0)
+    prm.check_real("collapse_ratio", hp[HP_COLLAPSE_RATIO], low=0.0, high=1.0, low_open=False,
+                   high_open=True)  # fmt: skip
     for idx, name in ((HP_META, "meta"), (HP_UPDATE_D, "update_D"),
                       (HP_DIAG_ONLY, "diag_only"), (HP_KERNEL, "kernel")):  # fmt: skip
         if hp[idx] not in (0.0, 1.0):
@@ -172,17 +181,17 @@ def from_state_dict(d: Any, source: str = "state") -> tuple[int, int, np.ndarray
         if kind != FORMAT_KIND:
             raise LWPRFormatError(f"{source}: not an LWPR model file (kind {kind!r})")
         version = int(np.asarray(d["format_version"]))
-        if version != FORMAT_VERSION:
+        if version not in READABLE_VERSIONS:
             raise LWPRFormatError(
                 f"{source}: unsupported format_version {version} (this library reads "
-                f"version {FORMAT_VERSION})"
+                f"versions {', '.join(map(str, READABLE_VERSIONS))})"
             )
         n_in = int(np.asarray(d["n_in"]))
         n_out = int(np.asarray(d["n_out"]))
         if n_in < 1 or n_out < 1:
             raise LWPRFormatError(f"{source}: invalid n_in={n_in} / n_out={n_out}")
         hp = np.asarray(d["hp"], dtype=np.float64).copy()
-        if hp.shape != (hp_size(n_in, n_out),):
+        if hp.shape != (hp_size(n_in, n_out) - (version == 1),):
             raise LWPRFormatError(f"{source}: hyper-parameter array has shape {hp.shape}")
         offs = rf_offsets(n_in)
         total = int(offs[-1])
@@ -208,9 +217,11 @@ def from_state_dict(d: Any, source: str = "state") -> tuple[int, int, np.ndarray
         raise
     except Exception as exc:  # missing members, unreadable/corrupt zip members, ...
         raise LWPRFormatError(f"{source}: corrupted or truncated LWPR file ({exc})") from exc
-    actual = hashlib.sha256(state_bytes_from(n_in, n_out, hp, fl, il)).hexdigest()
+    actual = hashlib.sha256(state_bytes_from(n_in, n_out, hp, fl, il, version)).hexdigest()
     if actual != digest:
         raise LWPRFormatError(f"{source}: checksum mismatch, the file is corrupted")
+    if version == 1:
+        hp = np.insert(hp, HP_COLLAPSE_RATIO, 0.0)
     try:
         validate_content(n_in, n_out, hp, fl, il)
     except ValueError as exc:

@@ -26,6 +26,7 @@ from ._layout import (
     F_TRUST,
     FIELD_KINDS,
     HP_ADD_THRESHOLD,
+    HP_COLLAPSE_RATIO,
     HP_DIAG_ONLY,
     HP_FINAL_LAMBDA,
     HP_INIT_LAMBDA,
@@ -147,6 +148,14 @@ class LWPR:
         initial value of the PLS variance statistics (> 0).
     add_threshold:
         a projection is added when the residual error ratio falls below it (> 0).
+    collapse_ratio:
+        this library's, not the reference's: with update_D, an RF that an update leaves
+        with some |M_ii| below collapse_ratio times the same pivot of init_D's Cholesky
+        factor (wider than 1/collapse_ratio times an init_D RF along some direction) is
+        removed and counted in n_pruned. M_ii -> 0 is absorbing for the leave-one-out
+        gradient (it is proportional to M_ii), and such a strip, active above w_gen along
+        its length, keeps RFs from being created there (cross task, seed 4: nMSE 0.11 ->
+        0.033). In [0, 1); 0 switches the rule off (the reference's behaviour).
     kernel:
         "gaussian" (w = exp(-q/2)) or "bisquare" (w = (1 - q/4)², q < 4). Fixed.
     norm_in, norm_out:
@@ -171,6 +180,7 @@ class LWPR:
                  final_lambda: float = DEFAULTS["final_lambda"],
                  tau_lambda: float = DEFAULTS["tau_lambda"], init_S2: float = DEFAULTS["init_S2"],
                  add_threshold: float = DEFAULTS["add_threshold"],
+                 collapse_ratio: float = DEFAULTS["collapse_ratio"],
                  kernel: str = DEFAULTS["kernel"], norm_in: Any = DEFAULTS["norm_in"],
                  norm_out: Any = DEFAULTS["norm_out"]) -> None:  # fmt: skip
         n_in = check_int("n_in", n_in)
@@ -194,6 +204,7 @@ class LWPR:
             "update_D": update_D, "meta": meta, "meta_rate": meta_rate, "penalty": penalty,
             "init_lambda": init_lambda, "final_lambda": final_lambda,
             "tau_lambda": tau_lambda, "init_S2": init_S2, "add_threshold": add_threshold,
+            "collapse_ratio": collapse_ratio,
         }  # fmt: skip
         for name, value in values.items():
             setattr(self, name, value)
@@ -566,6 +577,12 @@ class LWPR:
                              lambda self, v: self._set_real(HP_ADD_THRESHOLD, "add_threshold",
                                                             v, low=0.0),
                              doc="Error ratio below which a projection is added, > 0.")  # fmt: skip
+    collapse_ratio = property(lambda self: float(self._hp[HP_COLLAPSE_RATIO]),
+                              lambda self, v: self._set_real(HP_COLLAPSE_RATIO,
+                                                             "collapse_ratio", v, low=0.0,
+                                                             high=1.0, low_open=False,
+                                                             high_open=True),
+                              doc="|M_ii| / init pivot below which an RF is removed, [0, 1).")  # fmt: skip
 
     @property
     def update_D(self) -> bool:
@@ -594,7 +611,7 @@ class LWPR:
             "penalty": self.penalty, "init_lambda": self.init_lambda,
             "final_lambda": self.final_lambda, "tau_lambda": self.tau_lambda,
             "init_S2": self.init_S2, "add_threshold": self.add_threshold,
-            "kernel": self.kernel, "norm_in": self.norm_in.tolist(),
+            "collapse_ratio": self.collapse_ratio, "kernel": self.kernel, "norm_in": self.norm_in.tolist(),
             "norm_out": self.norm_out.tolist(),
         }  # fmt: skip
 

@@ -31,6 +31,9 @@ DEFAULTS: dict[str, Any] = {
     "tau_lambda": 0.9999,
     "init_S2": 1e-10,
     "add_threshold": 0.5,
+    # this library's (the reference has no such rule): an RF whose metric has collapsed,
+    # some |M_ii| below collapse_ratio × the pivot of init_D's Cholesky factor, is removed
+    "collapse_ratio": 0.01,
     "kernel": "gaussian",
     "norm_in": 1.0,
     "norm_out": 1.0,
