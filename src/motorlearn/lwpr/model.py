@@ -166,7 +166,8 @@ class LWPR:
 
     Where the reference leaves a choice, this library documents it in the kernels
     (``motorlearn.lwpr._kernels``): pruning removes the narrower RF, the step limit on M
-    applies to steps of either sign, the confidence statistics start with an RF's first
+    applies to steps of either sign, an RF whose metric collapsed is removed
+    (collapse_ratio), the confidence statistics start with an RF's first
     sample, and the "enough data" thresholds 0.1/(1-λ), 0.5/(1-λ) are capped at λ = 0.9999
     (so that λ = 1, no forgetting, still adapts D and adds projections).
     """
