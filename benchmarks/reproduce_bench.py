@@ -108,10 +108,10 @@ def main() -> None:
 
     # loop real-time factors on one movement with a model trained on object 3
     st = build_setup(cfg)
-    plant = make_plant(cfg, st["arm"], st["objects"][2])
-    tr = st["train"][2]
+    plant = make_plant(cfg, st.arm, st.objects[2])
+    tr = st.train[2]
     sim_s = len(tr) * cfg.simulation.dt
-    ctrl = st["base"].scaled(cfg.controller.object_gain_scale[2])
+    ctrl = st.base.scaled(cfg.controller.object_gain_scale[2])
     model = LWPRInverseModel.from_config(cfg)
     model.start_session(run_movement(plant, tr, ctrl).x)
     fel = FeedbackErrorLearning(model, update_period=cfg.fel.update_period)
@@ -137,8 +137,8 @@ def main() -> None:
     base = rows[0][1]
     print(f"full reproduction (warm JIT cache): {full:.1f} s wall "
           f"(target <= 15 s); protocol's own learning real-time factor "
-          f"{res['timing']['real_time_factor']['learning']:.0f}x")
-    print(f"RFs at the end: {res['n_rfs']}; movement for the loop benchmark: {sim_s:.0f} s, "
+          f"{res.timing.real_time_factor['learning']:.0f}x")
+    print(f"RFs at the end: {res.n_rfs}; movement for the loop benchmark: {sim_s:.0f} s, "
           f"object 3, {model.size()} RFs")
     print()
     print(f"| {'loop':40s} | {'x real time':>11s} | {'ratio to PD alone':>17s} |")

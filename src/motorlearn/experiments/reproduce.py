@@ -173,19 +173,20 @@ def reproduction_results(config: Config, *, progress: bool = False) -> tuple[dic
     from motorlearn.experiments.retention import interference_diagnosis
     from motorlearn.learning.lwpr_model import LWPRInverseModel
 
-    res = run_sequential_protocol(config, LWPRInverseModel.from_config, progress=progress)
-    setup_arm = res["model_arm"]
-    recs = res["records"]
-    res["interference"] = interference_diagnosis(
-        res["model"],
+    result = run_sequential_protocol(config, LWPRInverseModel.from_config, progress=progress)
+    recs = result.records
+    result = result.with_extras(interference=interference_diagnosis(
+        result.model,
         {**{f"object{i}": recs[f"object{i}_after_ff"].x for i in range(1, 4)},
          "force_field": recs["force_field_pd_im"].x},
-        setup_arm, config.objects.centre)
+        result.model_arm, config.objects.centre))
+    res = result.to_dict()
+    res["records"] = recs
     res["object_axes"] = config.metrics.object_axes
     res["evaluate_on"] = config.objects.evaluate_on
     res["versions"] = versions()
     res["claims"] = check_claims(res)
-    public = {k: v for k, v in res.items() if k not in ("records", "model", "model_arm")}
+    public = {k: v for k, v in res.items() if k != "records"}
     public["config"] = config_to_dict(config)
     public["choices"] = choices_made(config)
     public["figures"] = [*FIGURE_FILES, RETENTION_FIGURE]

@@ -21,6 +21,7 @@ import os
 import time
 import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,7 @@ from motorlearn.paradigms.signatures import PHENOMENA, SIGNATURES
 
 __all__ = ["PARADIGM_DIR", "ScorecardConfig", "load_scorecard_config", "run_scorecard"]
 
-PARADIGM_DIR = Path(__file__).resolve().parents[3] / "configs" / "paradigms"
+PARADIGM_DIR = Path(str(resources.files("motorlearn") / "configs" / "paradigms"))
 """The built-in paradigms (NAME.toml) and the scorecard's configuration (scorecard.toml)."""
 
 
