@@ -202,22 +202,61 @@ def test_lwpr_without_force_is_a_six_input_network_blind_to_force():
     assert full.lwpr.n_in == 8
 
 
-def test_models_table_builds_every_architecture():
-    from motorlearn.learning.interface import InverseModel
-    from motorlearn.paradigms.models import MODELS, ModelSettings, build_model
+def test_the_scorecard_builds_every_arm_level_model_through_the_registry(monkeypatch):
+    from motorlearn.experiments import architectures as registry
+    from motorlearn.learning.interface import InverseModel, InverseModelBase
+    from motorlearn.paradigms.models import (
+        ModelSettings,
+        UnknownModel,
+        build_model,
+        describe,
+        model_names,
+    )
     from motorlearn.paradigms.trial_level import is_trial_level
 
     settings = ModelSettings.load()
-    assert list(MODELS) == ["lwpr", "lwpr_no_force", "mosaic", "hmm_mosaic", "global_network",
-                            "single_state", "two_state", "coin"]
-    for name, entry in MODELS.items():
+    names = model_names()
+    for name in ("lwpr", "lwpr_no_force", "mosaic", "hmm_mosaic", "global_network",
+                 "single_state", "two_state", "coin"):
+        assert name in names
+    # mosaic is the registry's 3-module MOSAIC, hmm_mosaic its 3-module HMM-MOSAIC
+    assert build_model("mosaic", settings, 0).n_modules == 3
+    assert describe("mosaic").label == registry.get("mosaic3").label
+    assert type(build_model("hmm_mosaic", settings, 0)).__name__ == "HMMMOSAIC"
+    sees = {}
+    for name in names:
+        info = describe(name)
         model = build_model(name, settings, 0)
-        if entry.level == "arm":
-            assert isinstance(model, InverseModel)
+        assert info.label
+        if info.level == "arm":
+            assert isinstance(model, InverseModel), name
+            assert info.label == registry.get(name).label
+            assert info.sees_force == type(model).sees_force
+            sees[name] = info.sees_force
         else:
             assert is_trial_level(model)
-    with pytest.raises(ValueError, match="unknown model 'x'"):
+    assert sees["lwpr"] and sees["global_network"]
+    assert not sees["lwpr_no_force"] and not sees["mosaic"] and not sees["hmm_mosaic"]
+    with pytest.raises(UnknownModel, match=r"unknown model 'x' \(known: lwpr, lwpr_no_force, "):
         build_model("x", settings, 0)
+
+    # adding an architecture is one registry entry: the scorecard then knows and builds it
+    class Zero(InverseModelBase):
+        def feedforward(self, step):
+            return np.zeros(2)
+
+        def learn(self, step, target):
+            pass
+
+        def size(self):
+            return 0
+
+    entry = registry.Architecture("zero", "zero torque", "zero", None, frozenset(),
+                                  lambda protocol, params, seed: Zero())
+    monkeypatch.setitem(registry._REGISTRY, "zero", entry)
+    assert "zero" in model_names()
+    assert isinstance(build_model("zero", settings, 0), Zero)
+    assert describe("zero").label == "zero torque" and not describe("zero").sees_force
 
 
 def _shrunk(name: str, max_trials: int = 16):
@@ -254,7 +293,8 @@ def test_scorecard_scores_every_phenomenon_from_short_runs(tmp_path):
     md = markdown(card, list(PHENOMENA), {"command": "c", "seconds": 1.0, "workers": 1,
                                           "load": "0", "seed": 0, "models": ["lwpr"],
                                           "paradigms": names})
-    assert "| LWPR-FEL |" in md
+    assert "| LWPR (force input) |" in md
+    assert "| `lwpr` | LWPR (force input) | arm (learned step by step) | yes |" in md
     out = paradigm_figure(runs["smith2006"].paradigm, {"lwpr": runs["smith2006"]},
                           tmp_path / "fig.png")
     assert out.stat().st_size > 1000

@@ -4,8 +4,10 @@ An architecture is one :class:`Architecture` entry: its label, the configuration
 holds its parameters (and the keys that table accepts), and a builder. What the comparison
 measures of a model follows from capabilities the model declares itself
 (``reports_responsibilities``: its diagnostics are module responsibilities; ``receptive_fields``: it
-can name its most active receptive field), so adding an architecture is one :func:`register`
-call. Builders import their model lazily: the registry costs nothing to import.
+can name its most active receptive field; ``sees_force``: its feed-forward reads the measured
+interaction force), so adding an architecture is one :func:`register` call: the comparison and
+the phenomena scorecard both build their models here. Builders import their model lazily: the
+registry costs nothing to import.
 """
 
 from __future__ import annotations
@@ -48,6 +50,9 @@ class Architecture:
         table's values must have (None: no such check).
     check:
         Further checks of the table (raise ValueError naming the key), or None.
+    aliases:
+        Further names :func:`get` accepts (the scorecard's ``mosaic`` for ``mosaic3``); the
+        first is the name the scorecard gives it.
     """
 
     name: str
@@ -59,6 +64,7 @@ class Architecture:
     switching_after_sequential: bool = False
     model: str | None = None
     check: Callable[[Mapping[str, Any]], None] | None = None
+    aliases: tuple[str, ...] = ()
 
     def model_class(self) -> type | None:
         """The model's class (imported on demand), or None."""
@@ -73,21 +79,28 @@ class Architecture:
 _REGISTRY: dict[str, Architecture] = {}
 
 
+_ALIASES: dict[str, str] = {}
+
+
 def register(arch: Architecture) -> Architecture:
-    """Add an architecture (its name must be new)."""
-    if arch.name in _REGISTRY:
-        raise ValueError(f"name: architecture {arch.name!r} is already registered")
+    """Add an architecture (its name and aliases must be new)."""
+    for n in (arch.name, *arch.aliases):
+        if n in _REGISTRY or n in _ALIASES:
+            raise ValueError(f"name: architecture {n!r} is already registered")
     _REGISTRY[arch.name] = arch
+    for n in arch.aliases:
+        _ALIASES[n] = arch.name
     return arch
 
 
 def get(name: str) -> Architecture:
-    """The registered architecture ``name``; :class:`UnknownArchitecture` otherwise."""
+    """The registered architecture ``name`` (or alias); :class:`UnknownArchitecture` otherwise."""
     try:
-        return _REGISTRY[name]
+        return _REGISTRY[_ALIASES.get(name, name)]
     except (KeyError, TypeError):
-        raise UnknownArchitecture(
-            f"architecture {name!r} is unknown (known: {', '.join(_REGISTRY)})") from None
+        known = ", ".join(f"{a.name} ({', '.join(a.aliases)})" if a.aliases else a.name
+                          for a in _REGISTRY.values())
+        raise UnknownArchitecture(f"architecture {name!r} is unknown (known: {known})") from None
 
 
 def names() -> tuple[str, ...]:
@@ -111,6 +124,12 @@ def _lwpr(protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
     from motorlearn.learning.lwpr_model import LWPRInverseModel
 
     return LWPRInverseModel.from_config(protocol)
+
+
+def _lwpr_no_force(protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
+    from motorlearn.learning.lwpr_no_force import LWPRNoForceInverseModel
+
+    return LWPRNoForceInverseModel.from_config(protocol)
 
 
 def _mosaic(n_modules: int) -> Callable[[Any, Mapping[str, Any], int], InverseModel]:
@@ -159,14 +178,18 @@ def _check_hidden(params: Mapping[str, Any]) -> None:
 
 
 _SOFTMAX = "motorlearn.mosaic.softmax:SoftmaxMOSAIC"
-register(Architecture("lwpr", "LWPR (force input)", "LWPR", None, frozenset(), _lwpr))
+register(Architecture("lwpr", "LWPR (force input)", "LWPR", None, frozenset(), _lwpr,
+                      model="motorlearn.learning.lwpr_model:LWPRInverseModel"))
+register(Architecture("lwpr_no_force", "LWPR without force input", "LWPR-noF", None, frozenset(),
+                      _lwpr_no_force,
+                      model="motorlearn.learning.lwpr_no_force:LWPRNoForceInverseModel"))
 register(Architecture("mosaic3", "MOSAIC, 3 modules", "MOSAIC", "mosaic", MOSAIC_KEYS,
-                      _mosaic(3), model=_SOFTMAX))
+                      _mosaic(3), model=_SOFTMAX, aliases=("mosaic",)))
 register(Architecture("mosaic4", "MOSAIC, 4 modules (1 spare)", "MOSAIC4", "mosaic", MOSAIC_KEYS,
                       _mosaic(4), model=_SOFTMAX))
 register(Architecture("hmm_mosaic3", "HMM-MOSAIC, 3 modules", "HMM-MOSAIC", "hmm_mosaic",
                       HMM_MOSAIC_KEYS, _hmm_mosaic, switching_after_sequential=True,
-                      model="motorlearn.mosaic.hmm_mosaic:HMMMOSAIC"))
+                      model="motorlearn.mosaic.hmm_mosaic:HMMMOSAIC", aliases=("hmm_mosaic",)))
 register(Architecture("global_network", "global network (MLP)", "global network",
                       "global_network", GLOBAL_NETWORK_KEYS, _global_network,
                       model="motorlearn.mosaic.global_network:GlobalNetworkInverseModel",

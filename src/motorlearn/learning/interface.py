@@ -104,6 +104,9 @@ class InverseModelBase:
     receptive_fields: bool = False
     """Capability: the model names its most active receptive field for inputs,
     ``most_active_rf(x (N, n_in)) -> (N,) int`` (the comparison reads RF ownership from it)."""
+    sees_force: bool = False
+    """Capability: :meth:`feedforward` reads the measured interaction force ``Step.x[6:8]`` (the
+    paper's key input; the phenomena scorecard reports which architectures have it)."""
 
     def start_session(self, inputs: np.ndarray) -> None:
         """No session preparation by default."""

@@ -75,6 +75,7 @@ class LWPRInverseModel(InverseModelBase):
     n_in = 8
     n_out = 2
     receptive_fields = True
+    sees_force = True
 
     def __init__(
         self,

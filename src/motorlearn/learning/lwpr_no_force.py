@@ -35,6 +35,7 @@ class LWPRNoForceInverseModel(LWPRInverseModel):
     """
 
     n_in = 8  # the loop's input width; the network sees N_DESIRED_INPUTS of them
+    sees_force = False
 
     def __init__(self, input_ranges: Any, output_ranges: Any, *, h: float = 0.5,
                  variance_floor: float = 1e-3, initial_D: float = 25.0,
@@ -59,14 +60,11 @@ class LWPRNoForceInverseModel(LWPRInverseModel):
             w_prune=lw.w_prune, kernel=lw.kernel,
         )
 
-    def session_metric(self, inputs: np.ndarray) -> np.ndarray:
-        """Eq. 3.5's init_D diagonal over the six desired-state inputs."""
-        return super().session_metric(inputs)[:N_DESIRED_INPUTS]
-
-    def start_session(self, inputs: np.ndarray) -> None:
-        d = self.session_metric(inputs)
-        self.lwpr.init_D = d
-        self.session_variances.append((self.h / d).tolist())
+    def normalise_inputs(self, x: np.ndarray) -> np.ndarray:
+        """Table 2's normalisation of the six desired-state inputs, (6,) or (N, 6), from 8-wide
+        inputs (the force columns are dropped): eq. 3.5's metric and :meth:`most_active_rf` live in
+        this 6-D space."""
+        return super().normalise_inputs(x)[..., :N_DESIRED_INPUTS]
 
     def feedforward(self, step: Step) -> np.ndarray:
         xn = (step.x - self._in_mid) * self._in_scale

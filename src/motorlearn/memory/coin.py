@@ -75,6 +75,7 @@ class COIN:
     """
 
     name: ClassVar[str] = "coin"
+    label: ClassVar[str] = "COIN"
     PARAMETERS: ClassVar[tuple[Param, ...]] = (
         Param("sigma_process_noise", 0.0089, 0.0, 1.0, "σ_q, process noise s.d. [field units]",
               open_low=True, fit_bounds=(0.001, 0.05)),

@@ -62,6 +62,8 @@ class StateSpaceModel:
     """
 
     name: ClassVar[str] = ""
+    label: ClassVar[str] = ""
+    """How reports name the model."""
     PARAMETERS: ClassVar[tuple[Param, ...]] = ()
     STATE_NAMES: ClassVar[tuple[str, ...]] = ()
 
@@ -124,6 +126,7 @@ class SingleStateModel(StateSpaceModel):
     """
 
     name = "single_state"
+    label = "single-state model"
     PARAMETERS = (
         Param("a", 0.99, 0.0, 1.0, "retention factor per trial [1]"),
         Param("b", 0.013, 0.0, 1.0, "learning rate per trial [1]"),
@@ -147,6 +150,7 @@ class TwoStateModel(StateSpaceModel):
     """
 
     name = "two_state"
+    label = "two-state model"
     PARAMETERS = (
         Param("a_fast", 0.92, 0.0, 1.0, "retention of the fast process per trial [1]"),
         Param("b_fast", 0.03, 0.0, 1.0, "learning rate of the fast process per trial [1]"),

@@ -173,6 +173,8 @@ class GlobalNetworkInverseModel(InverseModelBase):
         (8, 2) and (2, 2) normalisation ranges (default Table 2).
     """
 
+    sees_force = True
+
     def __init__(
         self,
         hidden: tuple[int, int] = (64, 64),

@@ -15,8 +15,8 @@ from typing import Any
 
 from motorlearn.errors import ConfigError
 
-__all__ = ["add_phenomena_arguments", "add_run_arguments", "run_paradigm_file", "run_phenomena",
-           "run_run", "summarise_run"]
+__all__ = ["add_phenomena_arguments", "add_run_arguments", "run_output_files",
+           "run_paradigm_file", "run_phenomena", "run_run", "summarise_run"]
 
 
 def _names(text: str | None) -> list[str] | None:
@@ -30,10 +30,11 @@ def _names(text: str | None) -> list[str] | None:
 
 def add_phenomena_arguments(ph: argparse.ArgumentParser) -> None:
     """The options of ``motorlearn phenomena``."""
-    from motorlearn.paradigms.models import MODELS
+    from motorlearn.paradigms.models import model_names
 
     ph.add_argument("--models", type=str, default=None,
-                    help=f"comma-separated models (default: all; known: {', '.join(MODELS)})")
+                    help="comma-separated models (default: the configuration's arm-level ones; "
+                    f"known: {', '.join(model_names())})")
     ph.add_argument("--paradigms", type=str, default=None,
                     help="comma-separated built-in paradigms (configs/paradigms/NAME.toml)")
     ph.add_argument("--out", type=str, default="runs/phenomena", help="output directory")
@@ -48,11 +49,11 @@ def add_phenomena_arguments(ph: argparse.ArgumentParser) -> None:
 
 def add_run_arguments(run: argparse.ArgumentParser) -> None:
     """The options of ``motorlearn run``."""
-    from motorlearn.paradigms.models import MODELS
+    from motorlearn.paradigms.models import model_names
 
     run.add_argument("paradigm", type=str, help="paradigm TOML file")
     run.add_argument("--model", type=str, default="lwpr",
-                     help=f"model (default lwpr; known: {', '.join(MODELS)})")
+                     help=f"model (default lwpr; known: {', '.join(model_names())})")
     run.add_argument("--out", type=str, default=None,
                      help="output directory (default runs/NAME-of-the-paradigm)")
     run.add_argument("--config", type=str, default=None,
@@ -143,36 +144,54 @@ def _markdown(paradigm: Any, model: str, summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def run_output_files(paradigm_name: str) -> tuple[str, ...]:
+    """The files ``motorlearn run`` writes for the paradigm ``paradigm_name``."""
+    return ("run.json", "summary.md", f"fig_{paradigm_name}.png")
+
+
 def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = None, *,
                       config: str | None = None, quiet: bool = True) -> dict[str, Any]:
     """Load, validate and run one paradigm file on one model; write run.json, summary.md and
-    the paradigm's figure into ``out``."""
+    the paradigm's figure into the run folder ``out`` (default ``runs/NAME``), staged and
+    swapped in complete with its manifest
+    (:class:`~motorlearn.experiments.rundir.RunFolder`). The model name, the paradigm, the
+    configuration and ``out`` are checked before anything runs; a run that fails leaves
+    ``out`` as it was."""
+    import dataclasses
+
     from motorlearn.experiments.files import atomic_write_text
+    from motorlearn.experiments.rundir import RunFolder
     from motorlearn.paradigms.figures import paradigm_figure
     from motorlearn.paradigms.language import load_paradigm
-    from motorlearn.paradigms.models import MODELS, ModelSettings, build_model
+    from motorlearn.paradigms.models import ModelSettings, UnknownModel, build_model, describe
     from motorlearn.paradigms.runner import run_paradigm
     from motorlearn.paradigms.scorecard import _json, load_scorecard_config
 
-    if model_name not in MODELS:
-        raise ConfigError(f"--model: unknown model {model_name!r} (known: {', '.join(MODELS)})")
+    try:
+        describe(model_name)
+    except UnknownModel as exc:
+        raise ConfigError(f"--model: {str(exc).removeprefix('model: ')}") from None
     paradigm = load_paradigm(path)
     cfg = load_scorecard_config(config)
+    folder = RunFolder(out or f"runs/{paradigm.name}", command="run",
+                       outputs=run_output_files(paradigm.name), min_free_bytes=2 * 2**20)
     model = build_model(model_name, ModelSettings.load(cfg.compare_config), cfg.seed)
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=paradigm.n_trials, desc=paradigm.name, disable=quiet, unit="trial",
-               leave=False)
-    run = run_paradigm(paradigm, model, settings=cfg.run_settings(model_name), name=model_name,
-                       progress=bar.update)
-    bar.close()
-    summary = summarise_run(run)
-    outdir = Path(out or f"runs/{paradigm.name}")
-    outdir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(outdir / "run.json", json.dumps(
-        {"paradigm": paradigm.to_dict(), "summary": summary, "run": run.to_dict()}, default=_json))
-    atomic_write_text(outdir / "summary.md", _markdown(paradigm, model_name, summary))
-    paradigm_figure(paradigm, {model_name: run}, outdir / f"fig_{paradigm.name}.png")
+    with folder as staging:
+        bar = tqdm(total=paradigm.n_trials, desc=paradigm.name, disable=quiet, unit="trial",
+                   leave=False)
+        run = run_paradigm(paradigm, model, settings=cfg.run_settings(model_name),
+                           name=model_name, progress=bar.update)
+        bar.close()
+        summary = summarise_run(run)
+        atomic_write_text(staging / "run.json", json.dumps(
+            {"paradigm": paradigm.to_dict(), "summary": summary, "run": run.to_dict()},
+            default=_json))
+        atomic_write_text(staging / "summary.md", _markdown(paradigm, model_name, summary))
+        paradigm_figure(paradigm, {model_name: run}, staging / f"fig_{paradigm.name}.png")
+        folder.commit(seed=cfg.seed, config={"paradigm": paradigm.to_dict(), "model": model_name,
+                                             "scorecard": dataclasses.asdict(cfg)})
     return summary
 
 

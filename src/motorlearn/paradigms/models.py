@@ -1,21 +1,35 @@
-"""The architectures the scorecard runs: one table of builders, one entry per model.
+"""The models the scorecard runs: the architectures of the registry, and the trial-level models.
 
-Each entry names a builder ``(settings, seed) -> model`` and its label: an InverseModel for the
-arm-level architectures, a trial-level memory model (:mod:`motorlearn.memory`, with its
-published default parameters) for the others, which the runner puts on the arm. The arm-level
-architectures take their hyper-parameters from ``configs/compare.toml`` (the comparison's, so
-that every architecture is the one `motorlearn compare` runs), read once into
-:class:`ModelSettings`; their feedback-error-learning update period comes from the scorecard
-configuration. Adding an architecture is one entry in :data:`MODELS`.
+Two kinds of entry, each declared once where the model lives:
+
+* **arm-level** — every architecture of :mod:`motorlearn.experiments.architectures`, by its name
+  or alias (``mosaic`` is the registry's ``mosaic3``, ``hmm_mosaic`` its ``hmm_mosaic3``): an
+  :class:`~motorlearn.learning.interface.InverseModel` of arm + environment learned step by
+  step, built by the registry's builder from the comparison's configuration
+  (``configs/compare.toml``, read once into :class:`ModelSettings`), so that every architecture
+  is the one `motorlearn compare` runs. Its label is the registry entry's; whether it sees the
+  interaction force is the model's own capability (``sees_force``). Registering an
+  architecture adds it here.
+* **trial-level** — a memory model of :mod:`motorlearn.memory` (single-state, two-state, COIN;
+  their published default parameters, label declared on the class), which the runner puts on
+  the arm (:mod:`motorlearn.paradigms.trial_level`).
+
+Their feedback-error-learning update period comes from the scorecard configuration.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["MODELS", "ModelEntry", "ModelSettings", "build_model", "model_names"]
+from motorlearn.errors import ConfigError
+
+__all__ = ["ModelInfo", "ModelSettings", "UnknownModel", "build_model", "describe",
+           "model_names"]
+
+
+class UnknownModel(ConfigError):
+    """A model name that is neither an architecture of the registry nor a trial-level model."""
 
 
 @dataclass(frozen=True)
@@ -33,75 +47,59 @@ class ModelSettings:
 
 
 @dataclass(frozen=True)
-class ModelEntry:
-    """A scorecard architecture: its label, builder and what it observes."""
+class ModelInfo:
+    """What the scorecard reports of a model: its label, level and whether it sees the force."""
 
+    name: str
     label: str
-    build: Callable[[ModelSettings, int], Any]
+    level: str
+    """``arm`` (an architecture of the registry) or ``trial`` (a memory model on the arm)."""
     sees_force: bool
-    description: str
-    level: str = "arm"
-    """``arm``: an inverse model of arm + environment learned step by step; ``trial``: a
-    trial-level memory model run on the arm (motorlearn.paradigms.trial_level)."""
+    """arm: the model's feed-forward reads the measured interaction force; trial: always
+    True (the trial's measured force is the model's error signal, once per trial)."""
 
 
-def _lwpr(s: ModelSettings, seed: int) -> Any:
-    from motorlearn.learning.lwpr_model import LWPRInverseModel
+def _trial_level() -> dict[str, Any]:
+    from motorlearn.memory import MODELS
 
-    return LWPRInverseModel.from_config(s.compare.protocol)
-
-
-def _lwpr_no_force(s: ModelSettings, seed: int) -> Any:
-    from motorlearn.learning.lwpr_no_force import LWPRNoForceInverseModel
-
-    return LWPRNoForceInverseModel.from_config(s.compare.protocol)
-
-
-def _compare_arch(name: str) -> Callable[[ModelSettings, int], Any]:
-    def build(s: ModelSettings, seed: int) -> Any:
-        from motorlearn.experiments.compare import make_model
-
-        return make_model(name, s.compare, seed)
-
-    return build
-
-
-def _memory(name: str) -> Callable[[ModelSettings, int], Any]:
-    def build(s: ModelSettings, seed: int) -> Any:
-        from motorlearn.memory import build_model as build_memory
-
-        return build_memory(name)  # the published default parameters
-
-    return build
-
-
-MODELS: dict[str, ModelEntry] = {
-    "lwpr": ModelEntry("LWPR-FEL", _lwpr, True,
-                       "LWPR(8 -> 2) on the desired state and the measured interaction force"),
-    "lwpr_no_force": ModelEntry("LWPR-FEL without force input", _lwpr_no_force, False,
-                                "LWPR(6 -> 2) on the desired state only (the ablation)"),
-    "mosaic": ModelEntry("MOSAIC (3 modules)", _compare_arch("mosaic3"), False,
-                         "soft-max MOSAIC, responsibilities from forward-model prediction errors"),
-    "hmm_mosaic": ModelEntry("HMM-MOSAIC (3 modules)", _compare_arch("hmm_mosaic3"), False,
-                             "MOSAIC with an HMM over module switches"),
-    "global_network": ModelEntry("global network (MLP)", _compare_arch("global_network"), True,
-                                 "one MLP on the same 8 inputs as LWPR"),
-    "single_state": ModelEntry("single-state model", _memory("single_state"), True,
-                               "x <- a x + b e per trial (Thoroughman & Shadmehr 2000)", "trial"),
-    "two_state": ModelEntry("two-state model", _memory("two_state"), True,
-                            "fast + slow states (Smith, Ghazizadeh & Shadmehr 2006)", "trial"),
-    "coin": ModelEntry("COIN", _memory("coin"), True,
-                       "contextual inference, one state per context (Heald et al. 2021)", "trial"),
-}
-"""name → entry; the order is the scorecard's."""
+    return MODELS
 
 
 def model_names() -> list[str]:
-    return list(MODELS)
+    """Every name the scorecard accepts: the registry's architectures (by their scorecard
+    name: the first alias, else the name), then the trial-level models."""
+    from motorlearn.experiments import architectures as registry
+
+    arm = []
+    for n in registry.names():
+        a = registry.get(n)
+        arm.append(a.aliases[0] if a.aliases else a.name)
+    return arm + list(_trial_level())
+
+
+def describe(name: str) -> ModelInfo:
+    """The :class:`ModelInfo` of ``name``; :class:`UnknownModel` (listing the known names)."""
+    from motorlearn.experiments import architectures as registry
+
+    trial = _trial_level()
+    if name in trial:
+        return ModelInfo(name, trial[name].label, "trial", True)
+    try:
+        a = registry.get(name)
+    except registry.UnknownArchitecture:
+        raise UnknownModel(f"model: unknown model {name!r} (known: {', '.join(model_names())})"
+                           ) from None
+    cls = a.model_class()
+    return ModelInfo(name, a.label, "arm", bool(getattr(cls, "sees_force", False)))
 
 
 def build_model(name: str, settings: ModelSettings, seed: int) -> Any:
-    """A fresh model ``name`` (a key of :data:`MODELS`)."""
-    if name not in MODELS:
-        raise ValueError(f"model: unknown model {name!r} (known: {', '.join(MODELS)})")
-    return MODELS[name].build(settings, seed)
+    """A fresh model ``name`` (see :func:`model_names`)."""
+    info = describe(name)
+    if info.level == "trial":
+        from motorlearn.memory import build_model as build_memory
+
+        return build_memory(name)  # the published default parameters
+    from motorlearn.experiments.compare import make_model
+
+    return make_model(name, settings.compare, seed)

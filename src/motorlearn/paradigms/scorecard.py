@@ -8,7 +8,8 @@ process. Each job is independent and reproducible from the seed. Then each pheno
 its paradigms (:mod:`~motorlearn.paradigms.phenomena`) and compared with the human signature
 (:mod:`~motorlearn.paradigms.signatures`).
 
-Writes into ``out``: ``scorecard.json`` ({"models": {MODEL: {PHENOMENON: {"measured",
+Writes into the run folder ``out`` (staged and swapped in complete with its ``manifest.json``,
+:class:`~motorlearn.experiments.rundir.RunFolder`): ``scorecard.json`` ({"models": {MODEL: {PHENOMENON: {"measured",
 "human", "reproduced", "paradigm"}}}, plus the run's settings), ``scorecard.md`` (architecture
 × phenomenon), ``runs.json`` (every trial's measures) and one figure per paradigm
 (``fig_PARADIGM.png``).
@@ -27,12 +28,13 @@ from typing import Any
 
 from motorlearn.errors import ConfigError
 from motorlearn.paradigms.language import Paradigm, load_paradigm
-from motorlearn.paradigms.models import MODELS, ModelSettings, build_model
+from motorlearn.paradigms.models import ModelSettings, build_model, describe
 from motorlearn.paradigms.phenomena import PARADIGMS_OF, measure
 from motorlearn.paradigms.runner import ParadigmRun, RunSettings, run_paradigm
 from motorlearn.paradigms.signatures import PHENOMENA, SIGNATURES
 
-__all__ = ["PARADIGM_DIR", "ScorecardConfig", "load_scorecard_config", "run_scorecard"]
+__all__ = ["PARADIGM_DIR", "ScorecardConfig", "load_scorecard_config", "output_files",
+           "run_scorecard"]
 
 PARADIGM_DIR = Path(str(resources.files("motorlearn") / "configs" / "paradigms"))
 """The built-in paradigms (NAME.toml) and the scorecard's configuration (scorecard.toml)."""
@@ -42,7 +44,7 @@ PARADIGM_DIR = Path(str(resources.files("motorlearn") / "configs" / "paradigms")
 class ScorecardConfig:
     """configs/paradigms/scorecard.toml, validated."""
 
-    models: tuple[str, ...] = tuple(m for m in MODELS if MODELS[m].level == "arm")
+    models: tuple[str, ...] = ("lwpr", "lwpr_no_force", "mosaic", "hmm_mosaic", "global_network")
     seed: int = 0
     workers: int = 2
     compare_config: str | None = None
@@ -67,14 +69,12 @@ def load_scorecard_config(path: str | Path | None = None) -> ScorecardConfig:
     for k in d:
         if k not in known:
             raise ConfigError(f"{k}: unknown key (known: {', '.join(sorted(known))})")
-    models = tuple(d.get("models", [m for m in MODELS if MODELS[m].level == "arm"]))
+    models = tuple(d.get("models", ScorecardConfig.models))
     for m in models:
-        if m not in MODELS:
-            raise ConfigError(f"models: unknown model {m!r} (known: {', '.join(MODELS)})")
+        _known(m, "models")
     up = d.get("update_period", {})
     for k, v in up.items():
-        if k not in MODELS:
-            raise ConfigError(f"update_period.{k}: unknown model")
+        _known(k, f"update_period.{k}")
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ConfigError(f"update_period.{k}: expected an integer >= 1, got {v!r}")
     sim = d.get("simulation", {})
@@ -93,6 +93,16 @@ def load_scorecard_config(path: str | Path | None = None) -> ScorecardConfig:
                            update_period=dict(up), arm=str(sim.get("arm", "shadmehr1994")),
                            gains=str(sim.get("gains", "lonini2009_stable")),
                            dt=float(sim.get("dt", 1e-3)))
+
+
+def _known(name: str, where: str) -> None:
+    """Raise ConfigError ``where: unknown model ...`` (listing the known ones) for a bad name."""
+    from motorlearn.paradigms.models import UnknownModel
+
+    try:
+        describe(name)
+    except UnknownModel as exc:
+        raise ConfigError(f"{where}: {str(exc).removeprefix('model: ')}") from None
 
 
 def builtin_paradigm(name: str) -> Paradigm:
@@ -194,8 +204,16 @@ def markdown(card: dict[str, Any], phenomena: list[str], meta: dict[str, Any]) -
                 val = (f"{m['trials_to_criterion_first']} -> {m['trials_to_criterion_second']}"
                        f" trials, rate x{_fmt(m['rate_ratio'])}")
             cells.append(f"{'yes' if e['reproduced'] else 'no'} ({val})")
-        label = MODELS[model].label if model in MODELS else model
+        label = describe(model).label
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "## The architectures", "",
+              "| name | architecture | level | sees the interaction force |", "|---|---|---|---|"]
+    for model in card["models"]:
+        info = describe(model)
+        force = ("yes" if info.sees_force else "no") if info.level == "arm" else \
+            "once per trial, as its error signal"
+        level = "arm (learned step by step)" if info.level == "arm" else "trial-level on the arm"
+        lines.append(f"| `{model}` | {info.label} | {level} | {force} |")
     lines += ["", "## What is compared", ""]
     for ph in phenomena:
         s = SIGNATURES[ph]
@@ -211,29 +229,63 @@ def markdown(card: dict[str, Any], phenomena: list[str], meta: dict[str, Any]) -
     return "\n".join(lines) + "\n"
 
 
+def output_files(paradigms: list[str] | None = None) -> tuple[str, ...]:
+    """The files ``motorlearn phenomena`` writes (every built-in paradigm's figure when
+    ``paradigms`` is None): a folder holding only these is an earlier run."""
+    if paradigms is None:
+        paradigms = sorted(p.stem for p in PARADIGM_DIR.glob("*.toml") if p.stem != "scorecard")
+    return ("scorecard.json", "scorecard.md", "runs.json",
+            *(f"fig_{p}.png" for p in paradigms))
+
+
 def run_scorecard(models: list[str] | None = None, paradigms: list[str] | None = None,
                   out: str | Path = "runs/phenomena", *, quiet: bool = False,
                   config: ScorecardConfig | None = None, command: str = "",
                   workers: int | None = None, scheduler: str | None = None) -> dict[str, Any]:
-    """Run the scorecard; ``paradigms`` limits the phenomena to those fully covered."""
-    from motorlearn.experiments.files import atomic_write_text
-    from motorlearn.paradigms.figures import paradigm_figure
+    """Run the scorecard into the run folder ``out``; ``paradigms`` limits the phenomena to
+    those fully covered.
+
+    Names, workers and ``out`` are checked before anything runs (:class:`ConfigError`,
+    :class:`~motorlearn.errors.OutputFolderError`); the files are written into a staging folder
+    beside ``out`` and swapped in complete with their manifest
+    (:class:`~motorlearn.experiments.rundir.RunFolder`): a run that fails leaves ``out`` as it
+    was."""
+    import dataclasses
+
+    from motorlearn.experiments.rundir import RunFolder
 
     cfg = config or load_scorecard_config()
     models = list(models or cfg.models)
     for m in models:
-        if m not in MODELS:
-            raise ConfigError(f"--models: unknown model {m!r} (known: {', '.join(MODELS)})")
+        _known(m, "--models")
     all_paradigms = list(dict.fromkeys(p for ph in PHENOMENA for p in PARADIGMS_OF[ph]))
     wanted = list(paradigms or all_paradigms)
     loaded = {p: builtin_paradigm(p) for p in wanted}
+    n_workers = cfg.workers if workers is None else int(workers)
+    if n_workers < 1:
+        raise ConfigError(f"--workers: expected a positive integer, got {n_workers}")
+    # the files take about 2 MiB (JSON of every trial, 7 figures); refuse less than 8 MiB free
+    folder = RunFolder(out, command="phenomena", outputs=output_files(),
+                       min_free_bytes=8 * 2**20)
+    with folder as staging:
+        card = _compute_and_write(models, wanted, loaded, cfg, n_workers, scheduler, quiet,
+                                  command, staging)
+        folder.commit(seed=cfg.seed, config={
+            "scorecard": dataclasses.asdict(cfg), "models": models,
+            "paradigms": card["paradigms"]})
+    return card
+
+
+def _compute_and_write(models: list[str], wanted: list[str], loaded: dict[str, Paradigm],
+                       cfg: ScorecardConfig, n_workers: int, scheduler: str | None, quiet: bool,
+                       command: str, outdir: Path) -> dict[str, Any]:
+    from motorlearn.experiments.files import atomic_write_text
+    from motorlearn.paradigms.figures import paradigm_figure
+
     phenomena = [ph for ph in PHENOMENA if all(p in loaded for p in PARADIGMS_OF[ph])]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     t0 = time.perf_counter()
     jobs = [(m, loaded[p], cfg) for m in models for p in wanted]
-    n_workers = cfg.workers if workers is None else int(workers)
-    if n_workers < 1:
-        raise ConfigError(f"--workers: expected a positive integer, got {n_workers}")
     results = run_jobs(jobs, n_workers, quiet=quiet, scheduler=scheduler)
     seconds = time.perf_counter() - t0
     runs: dict[str, dict[str, ParadigmRun]] = {m: {} for m in models}
@@ -247,8 +299,6 @@ def run_scorecard(models: list[str] | None = None, paradigms: list[str] | None =
                             for r in results}}
     card["run"] = meta
     card["paradigms"] = {p: loaded[p].to_dict() for p in wanted}
-    outdir = Path(out)
-    outdir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(outdir / "scorecard.json", json.dumps(card, indent=1, default=_json))
     atomic_write_text(outdir / "scorecard.md", markdown(card, phenomena, meta))
     atomic_write_text(outdir / "runs.json", json.dumps(
