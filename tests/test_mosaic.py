@@ -157,7 +157,12 @@ def test_hmm_mosaic_responsibilities_are_the_hmm_filter_on_the_errors():
 
     m.feedforward = spy  # type: ignore[method-assign]
     sched = [(0.0, OBJS[0]), (0.3, OBJS[2]), (0.6, OBJS[1])]
-    rec = run_movement(plant, _traj(0.9, 3), PD, m, environment_schedule=sched)
+    # the per-step path, to see every step's errors (the compiled path gives the same record)
+    rec = run_movement(plant, _traj(0.9, 3), PD, m, environment_schedule=sched,
+                       compiled_ok=False)
+    fresh = _experts(HMMMOSAIC, sigma=0.3, init_stay=0.995, learn_sigma=False)
+    compiled = run_movement(plant, _traj(0.9, 3), PD, fresh, environment_schedule=sched)
+    np.testing.assert_array_equal(compiled.diagnostics, rec.diagnostics)
     # steps 1.. have a transition; step 0's λ is the prior propagated from the uniform start
     log_b = residual_log_emissions(np.array(errs[1:]), 2, m.sigma2)
     pi1 = np.full(3, 1 / 3) @ m.transmat @ m.transmat

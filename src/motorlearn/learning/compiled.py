@@ -32,7 +32,12 @@ the fields of :class:`~motorlearn.learning.interface.Step`, in that order.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from motorlearn.learning.interface import Step
 
 __all__ = [
     "LEARN_GROW",
@@ -44,6 +49,7 @@ __all__ = [
     "STEP_TAU_PREV",
     "STEP_X",
     "CompiledLearner",
+    "step_row",
 ]
 
 LEARN_OK = 0
@@ -68,3 +74,14 @@ class CompiledLearner(NamedTuple):
     """The arrays both kernels work on (owned by the learner)."""
     grow: Callable[[], tuple]
     """Enlarge the learner's storage; returns the new ``state``."""
+
+
+def step_row(step: Step, out: np.ndarray) -> np.ndarray:
+    """``step`` written into ``out`` ((STEP_SIZE,) float64) in the layout above, for a learner
+    whose Python methods call its own kernels."""
+    out[STEP_X] = step.x
+    out[STEP_Q] = step.q
+    out[STEP_QD] = step.qd
+    out[STEP_TAU_PREV] = step.tau_prev
+    out[STEP_DT] = step.dt
+    return out

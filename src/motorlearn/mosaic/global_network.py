@@ -16,6 +16,15 @@ replay of all past data would be rehearsal, which is exactly what retention with
 rehearsal excludes. The per-step prediction is a compiled forward pass over the network's
 current weights. :meth:`GlobalNetworkInverseModel.to_sklearn` returns an equivalent fitted
 ``MLPRegressor`` (a test checks that both predict the same).
+
+Compiled. Every step runs in two numba kernels, :func:`network_feedforward` and
+:func:`network_learn`, over arrays the class owns; the Python methods call the same kernels and
+the control loop calls them directly (:meth:`GlobalNetworkInverseModel.compiled_learner`). The
+minibatch indices are drawn by the model's NumPy generator, one ``integers(0, n, batch_size)``
+call per Adam step as ever, but ahead of time: ``DRAWS_AHEAD`` steps at a time, with the buffer
+fill each future step will have (it depends only on the number of updates). When the queue is
+empty the learn kernel returns ``LEARN_GROW`` with nothing changed, and the loop's ``grow()``
+refills it.
 """
 
 from __future__ import annotations
@@ -25,8 +34,9 @@ import math
 import warnings
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
+from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, CompiledLearner, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
 
 TABLE2_INPUT_RANGES = np.array(
@@ -152,6 +162,79 @@ def mlp2_adam_step(z, y, w1, b1, w2, b2, w3, b3, m, v, t, lr, alpha, activation)
     _adam(b3, g_b3, m[o:o + k], v[o:o + k], lr_t)
 
 
+# --------------------------------------------------------------------------- compiled learner
+DRAWS_AHEAD = 64
+"""Adam steps whose minibatch indices are drawn at a time."""
+# integer state: the FIFO's fill and head, learning steps since the last Adam step, Adam steps
+# so far, the activation, buffer_size, update_every, batch_size, the next queue row, its rows
+(G_N_BUF, G_HEAD, G_SINCE, G_N_UPDATES, G_ACT, G_BUFFER_SIZE, G_UPDATE_EVERY, G_BATCH,
+ G_QUEUE_POS, G_QUEUE_LEN) = range(10)
+N_G = 10
+_f8_1 = types.float64[::1]
+_f8_2 = types.float64[:, ::1]
+# w1, b1, w2, b2, w3, b3, Adam m, v, FIFO z (buffer_size, 8), y (buffer_size, 2), index queue
+# (DRAWS_AHEAD, batch_size), minibatch scratch z (batch_size, 8), y (batch_size, 2), input
+# mid, half-range, output mid, half-range, scratch z (8,), y (2,), (learning_rate, l2), ints
+NETWORK_STATE = types.Tuple((_f8_2, _f8_1, _f8_2, _f8_1, _f8_2, _f8_1, _f8_1, _f8_1, _f8_2, _f8_2,
+                             types.int64[:, ::1], _f8_2, _f8_2, _f8_1, _f8_1, _f8_1, _f8_1, _f8_1,
+                             _f8_1, _f8_1, types.int64[::1]))  # fmt: skip
+
+
+@njit(types.none(NETWORK_STATE, _f8_1, _f8_1, _f8_1), cache=True)
+def network_feedforward(state, step, out, diag):
+    """τ̂_FF(t) [N·m] for a Step in the compiled layout: the network on the normalised input
+    (0 before the first Adam step: the untrained network contributes no torque)."""
+    (w1, b1, w2, b2, w3, b3, _m, _v, _zbuf, _ybuf, _queue, _zb, _yb, in_mid, in_half, out_mid,
+     out_half, z, y, _fpar, ipar) = state
+    for i in range(8):
+        z[i] = (step[i] - in_mid[i]) / in_half[i]
+    if ipar[G_N_UPDATES] == 0:
+        y[0] = 0.0
+        y[1] = 0.0
+    else:
+        mlp2_forward(z, w1, b1, w2, b2, w3, b3, ipar[G_ACT], y)
+    for j in range(2):
+        out[j] = y[j] * out_half[j] + out_mid[j]
+
+
+@njit(cache=True)
+def network_needs_draws(ipar):
+    """True when the next learning step makes an Adam step and the index queue is empty."""
+    n_buf = min(ipar[G_N_BUF] + 1, ipar[G_BUFFER_SIZE])
+    due = ipar[G_SINCE] + 1 >= ipar[G_UPDATE_EVERY] and n_buf >= ipar[G_BATCH]
+    return due and ipar[G_QUEUE_POS] >= ipar[G_QUEUE_LEN]
+
+
+@njit(types.int64(NETWORK_STATE, _f8_1, _f8_1), cache=True)
+def network_learn(state, step, target):
+    """Buffer (x(t-1), τ̂_FF(t-1) + τ_FB(t)) normalised; every ``update_every`` calls one Adam
+    step on the minibatch of the next queued indices. LEARN_GROW (nothing changed) when the
+    queue must be refilled first."""
+    (w1, b1, w2, b2, w3, b3, m, v, zbuf, ybuf, queue, zb, yb, in_mid, in_half, out_mid,
+     out_half, _z, _y, fpar, ipar) = state
+    if network_needs_draws(ipar):
+        return LEARN_GROW
+    i = ipar[G_HEAD]
+    for k in range(8):
+        zbuf[i, k] = (step[k] - in_mid[k]) / in_half[k]
+    for k in range(2):
+        ybuf[i, k] = (target[k] - out_mid[k]) / out_half[k]
+    ipar[G_HEAD] = (i + 1) % ipar[G_BUFFER_SIZE]
+    ipar[G_N_BUF] = min(ipar[G_N_BUF] + 1, ipar[G_BUFFER_SIZE])
+    ipar[G_SINCE] += 1
+    if ipar[G_SINCE] >= ipar[G_UPDATE_EVERY] and ipar[G_N_BUF] >= ipar[G_BATCH]:
+        ipar[G_SINCE] = 0
+        row = queue[ipar[G_QUEUE_POS]]
+        ipar[G_QUEUE_POS] += 1
+        for r in range(row.shape[0]):
+            zb[r, :] = zbuf[row[r], :]
+            yb[r, :] = ybuf[row[r], :]
+        ipar[G_N_UPDATES] += 1
+        mlp2_adam_step(zb, yb, w1, b1, w2, b2, w3, b3, m, v, ipar[G_N_UPDATES], fpar[0],
+                       fpar[1], ipar[G_ACT])
+    return LEARN_OK
+
+
 class GlobalNetworkInverseModel(InverseModelBase):
     """MLP inverse model (8 → 2) trained by feedback-error learning (eq. 2.5).
 
@@ -233,13 +316,29 @@ class GlobalNetworkInverseModel(InverseModelBase):
         self._v = np.zeros(n_par)
         self._zbuf = np.zeros((buffer_size, 8))
         self._ybuf = np.zeros((buffer_size, 2))
-        self._n_buf = 0
-        self._head = 0
-        self._since_update = 0
-        self.n_updates = 0
+        self._queue = np.zeros((DRAWS_AHEAD, batch_size), dtype=np.int64)
+        self._zb = np.zeros((batch_size, 8))
+        self._yb = np.zeros((batch_size, 2))
+        self._fpar = np.array([self.learning_rate, self.l2])
+        self._ipar = np.zeros(N_G, dtype=np.int64)
+        self._ipar[G_ACT] = 0 if activation == "tanh" else 1
+        self._ipar[G_BUFFER_SIZE] = buffer_size
+        self._ipar[G_UPDATE_EVERY] = update_every
+        self._ipar[G_BATCH] = batch_size
         self._z = np.zeros(8)
         self._out = np.zeros(2)
-        self._act_id = 0 if activation == "tanh" else 1
+        self._row = np.zeros(15)
+        self._ff = np.zeros(2)
+        self._act_id = int(self._ipar[G_ACT])
+
+    @property
+    def n_updates(self) -> int:
+        """Adam steps so far."""
+        return int(self._ipar[G_N_UPDATES])
+
+    @n_updates.setter
+    def n_updates(self, value: int) -> None:
+        self._ipar[G_N_UPDATES] = int(value)
 
     def predict_normalised(self, z: np.ndarray) -> np.ndarray:
         """Network output for a normalised input (8,) (zeros before the first update: the
@@ -250,28 +349,51 @@ class GlobalNetworkInverseModel(InverseModelBase):
         mlp2_forward(z, w1, b1, w2, b2, w3, b3, self._act_id, self._out)
         return self._out.copy()
 
+    def kernel_state(self) -> tuple:
+        """The arrays of :func:`network_feedforward` and :func:`network_learn` (the layout
+        beside them); this model's own, updated in place."""
+        return (*self.weights, self._m, self._v, self._zbuf, self._ybuf, self._queue, self._zb,
+                self._yb, self._in_mid, self._in_half, self._out_mid, self._out_half, self._z,
+                self._out, self._fpar, self._ipar)
+
+    def compiled_learner(self) -> CompiledLearner:
+        """This model's kernels for the control loop's compiled path
+        (:mod:`motorlearn.learning.compiled`); ``grow`` refills the index queue."""
+
+        def grow() -> tuple:
+            self._draw_indices()
+            return self.kernel_state()
+
+        return CompiledLearner(network_feedforward, network_learn, self.kernel_state(), grow)
+
+    def _draw_indices(self) -> None:
+        """The minibatch indices of the next DRAWS_AHEAD Adam steps, each drawn as
+        ``integers(0, n, batch_size)`` with the FIFO fill n that step will have."""
+        ip = self._ipar
+        n_buf, since = int(ip[G_N_BUF]), int(ip[G_SINCE])
+        for r in range(DRAWS_AHEAD):
+            while True:
+                n_buf = min(n_buf + 1, self.buffer_size)
+                since += 1
+                if since >= self.update_every and n_buf >= self.batch_size:
+                    since = 0
+                    break
+            self._queue[r] = self._rng.integers(0, n_buf, self.batch_size)
+        ip[G_QUEUE_POS] = 0
+        ip[G_QUEUE_LEN] = DRAWS_AHEAD
+
     def feedforward(self, step: Step) -> np.ndarray:
         """τ̂_FF(t) [N·m]."""
-        np.subtract(step.x, self._in_mid, out=self._z)
-        self._z /= self._in_half
-        return self.predict_normalised(self._z) * self._out_half + self._out_mid
+        network_feedforward(self.kernel_state(), step_row(step, self._row), self._ff, _NO_DIAG)
+        return self._ff.copy()
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """Buffer (x(t-1), τ̂_FF(t-1) + τ_FB(t)); one Adam step every ``update_every`` calls
         on a minibatch drawn from the buffer."""
-        i = self._head
-        self._zbuf[i] = (step.x - self._in_mid) / self._in_half
-        self._ybuf[i] = (np.asarray(target) - self._out_mid) / self._out_half
-        self._head = (i + 1) % self.buffer_size
-        self._n_buf = min(self._n_buf + 1, self.buffer_size)
-        self._since_update += 1
-        if self._since_update >= self.update_every and self._n_buf >= self.batch_size:
-            self._since_update = 0
-            idx = self._rng.integers(0, self._n_buf, self.batch_size)
-            self.n_updates += 1
-            w1, b1, w2, b2, w3, b3 = self.weights
-            mlp2_adam_step(self._zbuf[idx], self._ybuf[idx], w1, b1, w2, b2, w3, b3, self._m,
-                           self._v, self.n_updates, self.learning_rate, self.l2, self._act_id)
+        if network_needs_draws(self._ipar):
+            self._draw_indices()
+        network_learn(self.kernel_state(), step_row(step, self._row),
+                      np.ascontiguousarray(target, dtype=np.float64))
 
     def fit_minibatch(self, z: np.ndarray, y: np.ndarray) -> None:
         """One Adam step on normalised arrays z (B, 8), y (B, 2) (for tests and offline use)."""
@@ -307,3 +429,6 @@ class GlobalNetworkInverseModel(InverseModelBase):
             "l2": self.l2, "batch_size": self.batch_size, "buffer_size": self.buffer_size,
             "update_every": self.update_every, "n_parameters": self.size(),
         }  # fmt: skip
+
+
+_NO_DIAG = np.zeros(0)

@@ -22,9 +22,8 @@ import math
 
 import numpy as np
 
-from motorlearn.learning.interface import Step
 from motorlearn.mosaic.hmm import baum_welch_residuals
-from motorlearn.mosaic.softmax import SoftmaxMOSAIC
+from motorlearn.mosaic.softmax import I_EM_WINDOW, SoftmaxMOSAIC
 
 
 class HMMMOSAIC(SoftmaxMOSAIC):
@@ -102,10 +101,11 @@ class HMMMOSAIC(SoftmaxMOSAIC):
         self.min_transition = float(min_transition)
         self.learn_sigma = bool(learn_sigma)
         self.transition_counts = np.zeros((n, n))
-        self._buffer = np.zeros((em_window, n))
+        self._buffer = np.zeros((em_window, n))  # the Baum-Welch window
         self._n_buffered = 0
         self._recent = np.zeros((em_window, n))  # forward errors since the last learn()
         self._n_recent = 0
+        self._ipar[I_EM_WINDOW] = em_window
         self.em_history: list[dict[str, float]] = []
         self._set_log_transmat()
 
@@ -121,26 +121,20 @@ class HMMMOSAIC(SoftmaxMOSAIC):
         super().start_movement()
         self._n_recent = 0
 
-    def feedforward(self, step: Step) -> np.ndarray:
-        """As soft-max MOSAIC's, and keep this step's forward errors for Baum-Welch."""
-        tau = super().feedforward(step)
-        if self._fwd_pending and self._fwd_valid:
-            if self._n_recent == self.em_window:  # only evaluations run this long unlearned
-                self._n_recent = 0
-            self._recent[self._n_recent] = self.sq_err
-            self._n_recent += 1
-        return tau
+    # feedforward (the compiled kernel of soft-max MOSAIC) keeps every step's forward errors
+    # for Baum-Welch once a transition was seen
 
-    def learn(self, step: Step, target: np.ndarray) -> None:
-        """As soft-max MOSAIC's; the errors of every control step since the previous learn()
-        go into the Baum-Welch window (learning is on, so they are training data)."""
+    def prepare_learn(self) -> None:
+        """The errors of every control step since the previous update go into the Baum-Welch
+        window (learning is on, so they are training data), running Baum-Welch whenever it
+        fills up; then soft-max MOSAIC's part (the dead-module check)."""
         for k in range(self._n_recent):
             self._buffer[self._n_buffered] = self._recent[k]
             self._n_buffered += 1
             if self._n_buffered == self.em_window:
                 self.run_em()
         self._n_recent = 0
-        super().learn(step, target)
+        super().prepare_learn()
 
     def _update_sigma(self, sq_err: np.ndarray) -> None:
         """σ and A are learned by Baum-Welch on the windows filled in :meth:`learn`."""

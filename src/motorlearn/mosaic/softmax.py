@@ -32,6 +32,17 @@ largest responsibility-weighted prediction error: both get the donor's parameter
 opposite relative perturbations ±``revive_spread`` of the object terms and a fresh forward
 covariance (split-and-merge EM, Ueda et al. 2000). This keeps the number of modules fixed —
 it only recycles an unused one. Off by default (the plain algorithm).
+
+Compiled. Every step runs in two numba kernels, :func:`mosaic_step_feedforward` and
+:func:`mosaic_step_learn`, over arrays the class owns (:meth:`SoftmaxMOSAIC.kernel_state`); the
+Python methods :meth:`~SoftmaxMOSAIC.feedforward` and :meth:`~SoftmaxMOSAIC.learn` call the
+same kernels, and the control loop calls them directly
+(:meth:`~SoftmaxMOSAIC.compiled_learner`), so both paths do the same arithmetic. What needs
+Python — the dead-module check every ``revive_window`` transitions (a random split) and
+HMM-MOSAIC's Baum-Welch every ``em_window`` errors — is a service: the learn kernel returns
+``LEARN_GROW`` before changing anything, the loop calls the learner's ``grow()``, which runs that
+part of the update in Python (:meth:`SoftmaxMOSAIC.prepare_learn`), and the kernel then
+completes the update.
 """
 
 from __future__ import annotations
@@ -39,8 +50,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
+from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, CompiledLearner, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.mosaic.modules import (
     N_FEATURES,
@@ -130,6 +142,114 @@ def mosaic_learn(
                                 max_trace)
 
 
+# --------------------------------------------------------------------------- compiled learner
+# kernel state (:meth:`SoftmaxMOSAIC.kernel_state`): par (10,), theta_f (N, 17), cov_f
+# (N, 17, 17), theta_i, cov_i, log_transmat (N, N), λ (N,), sq_err (N,), Φ_act (2, 17), Φ_d,
+# module commands (N, 2), τ̂_FF (2,), q_prev (2,), q̇_prev (2,), τ_act (2,), Φ scratch, the
+# float parameters (F_*), the integer flags and counters (I_*), the lifetime responsibility
+# mass (N,), the window's weighted errors (N,), HMM-MOSAIC's errors since the last learn
+# (em_window, N) and its Baum-Welch window (em_window, N) (0 rows for soft-max MOSAIC)
+F_KAPPA, F_SIGMA2, F_SIGMA_RATE, F_SIGMA_MIN2, F_FORGET_F, F_FORGET_I, F_MAX_TRACE = range(7)
+N_F = 7
+(I_ELBOW, I_USE_HMM, I_SIGMA_ONLINE, I_HAS_PREV, I_FWD_PENDING, I_FWD_VALID, I_REVIVE_WINDOW,
+ I_N_SEEN, I_NEXT_CHECK, I_N_RECENT, I_N_BUFFERED, I_EM_WINDOW, I_PREPARED) = range(13)
+N_I = 13
+
+_f8_1 = types.float64[::1]
+_f8_2 = types.float64[:, ::1]
+_f8_3 = types.float64[:, :, ::1]
+MOSAIC_STATE = types.Tuple((_f8_1, _f8_2, _f8_3, _f8_2, _f8_3, _f8_2, _f8_1, _f8_1, _f8_2, _f8_2,
+                            _f8_2, _f8_1, _f8_1, _f8_1, _f8_1, _f8_2, _f8_1, types.int64[::1],
+                            _f8_1, _f8_1, _f8_2, _f8_2))  # fmt: skip
+
+
+@njit(types.none(MOSAIC_STATE, _f8_1, _f8_1, _f8_1), cache=True)
+def mosaic_step_feedforward(state, step, out, diag):
+    """τ̂_FF(t) = Σ λ_i τ̂_i [N·m] into ``out`` and λ into ``diag``, for a Step in the compiled
+    layout (:mod:`motorlearn.learning.compiled`): the forward errors of the last interval, the
+    responsibilities, the transition to learn from; HMM-MOSAIC also keeps the errors for
+    Baum-Welch."""
+    (par, theta_f, _cov_f, theta_i, _cov_i, log_transmat, lam, sq_err, phi_act, phi_d, u, tau,
+     q_prev, qd_prev, tau_act, _phi_tmp, fpar, ipar, _mass, _werr, recent, _buffer) = state
+    observed = mosaic_feedforward(
+        par, ipar[I_ELBOW], step[0:8], step[8:10], step[10:12], step[12:14], step[14],
+        ipar[I_HAS_PREV] != 0, q_prev, qd_prev, theta_f, theta_i, ipar[I_USE_HMM] != 0,
+        log_transmat, fpar[F_KAPPA], fpar[F_SIGMA2], lam, sq_err, phi_act, phi_d, u, tau,
+    )  # fmt: skip
+    if observed:
+        tau_act[0] = step[12]
+        tau_act[1] = step[13]
+        ipar[I_FWD_PENDING] = 1
+        valid = 1
+        for i in range(sq_err.shape[0]):
+            if not math.isfinite(sq_err[i]):
+                valid = 0
+        ipar[I_FWD_VALID] = valid
+    if ipar[I_USE_HMM] != 0 and ipar[I_FWD_PENDING] != 0 and ipar[I_FWD_VALID] != 0:
+        if ipar[I_N_RECENT] == ipar[I_EM_WINDOW]:  # only evaluations run this long unlearned
+            ipar[I_N_RECENT] = 0
+        recent[ipar[I_N_RECENT], :] = sq_err
+        ipar[I_N_RECENT] += 1
+    q_prev[0] = step[8]
+    q_prev[1] = step[9]
+    qd_prev[0] = step[10]
+    qd_prev[1] = step[11]
+    ipar[I_HAS_PREV] = 1
+    out[0] = tau[0]
+    out[1] = tau[1]
+    for i in range(lam.shape[0]):
+        diag[i] = lam[i]
+
+
+@njit(cache=True)
+def mosaic_needs_python(ipar):
+    """True when the next update must run a part in Python first
+    (:meth:`SoftmaxMOSAIC.prepare_learn`): HMM-MOSAIC's Baum-Welch window fills up, or the
+    dead-module check is due."""
+    if ipar[I_USE_HMM] != 0 and ipar[I_N_BUFFERED] + ipar[I_N_RECENT] >= ipar[I_EM_WINDOW]:
+        return True
+    pending = ipar[I_FWD_PENDING] != 0 and ipar[I_FWD_VALID] != 0
+    return (pending and ipar[I_REVIVE_WINDOW] > 0
+            and ipar[I_N_SEEN] + 1 >= ipar[I_NEXT_CHECK])
+
+
+@njit(types.int64(MOSAIC_STATE, _f8_1, _f8_1), cache=True)
+def mosaic_step_learn(state, step, target):
+    """One update on Step t-1 (compiled layout) towards the FEL target (eq. 2.5) [N·m]:
+    HMM-MOSAIC's errors into the Baum-Welch window, the bookkeeping of the learned transition
+    (lifetime responsibility, online σ²), then every module in proportion to its
+    responsibility. Returns LEARN_GROW, with nothing changed, when a part must run in Python
+    first (:func:`mosaic_needs_python`), else LEARN_OK."""
+    (par, theta_f, cov_f, theta_i, cov_i, _log_transmat, lam, sq_err, phi_act, _phi_d, _u,
+     _tau, _q_prev, _qd_prev, tau_act, phi_tmp, fpar, ipar, mass, werr, recent, buffer) = state
+    pending = ipar[I_FWD_PENDING] != 0 and ipar[I_FWD_VALID] != 0
+    if ipar[I_PREPARED] == 0:
+        if mosaic_needs_python(ipar):
+            return LEARN_GROW
+        if ipar[I_USE_HMM] != 0:  # the window does not fill up here (mosaic_needs_python)
+            for k in range(ipar[I_N_RECENT]):
+                buffer[ipar[I_N_BUFFERED], :] = recent[k, :]
+                ipar[I_N_BUFFERED] += 1
+            ipar[I_N_RECENT] = 0
+        if pending:
+            if ipar[I_REVIVE_WINDOW] > 0:  # no check is due here (mosaic_needs_python)
+                for i in range(lam.shape[0]):
+                    mass[i] += lam[i]
+                    werr[i] += lam[i] * sq_err[i]
+                ipar[I_N_SEEN] += 1
+            if ipar[I_SIGMA_ONLINE] != 0:
+                e2 = np.dot(lam, sq_err) / 2.0  # BLAS ddot, as NumPy's (the same rounding)
+                s2 = (1.0 - fpar[F_SIGMA_RATE]) * fpar[F_SIGMA2] + fpar[F_SIGMA_RATE] * e2
+                fpar[F_SIGMA2] = fpar[F_SIGMA_MIN2] if fpar[F_SIGMA_MIN2] > s2 else s2
+    ipar[I_PREPARED] = 0
+    mosaic_learn(
+        par, ipar[I_ELBOW], step[0:8], target, lam, pending, phi_act, tau_act, theta_f, cov_f,
+        theta_i, cov_i, fpar[F_FORGET_F], fpar[F_FORGET_I], fpar[F_MAX_TRACE], phi_tmp,
+    )  # fmt: skip
+    ipar[I_FWD_PENDING] = 0
+    return LEARN_OK
+
+
 def _arm_arrays(arm: object) -> tuple[np.ndarray, int]:
     try:
         par = np.asarray(arm.params_array(), dtype=np.float64)  # type: ignore[attr-defined]
@@ -214,6 +334,8 @@ class SoftmaxMOSAIC(InverseModelBase):
             raise ValueError(f"revive_usage must be in [0, 1), got {revive_usage!r}")
         if not (0.0 <= revive_spread < 1.0):
             raise ValueError(f"revive_spread must be in [0, 1), got {revive_spread!r}")
+        self._fpar = np.zeros(N_F)
+        self._ipar = np.zeros(N_I, dtype=np.int64)
         rng = np.random.default_rng(seed)
         self._rng = rng
         self._prior_var_forward = float(module_kwargs.get("prior_var_forward", 1.0))
@@ -239,18 +361,58 @@ class SoftmaxMOSAIC(InverseModelBase):
         self._tau = np.zeros(2)
         self._q_prev = np.zeros(2)
         self._qd_prev = np.zeros(2)
-        self._has_prev = False
-        self._fwd_pending = False
-        self._fwd_valid = False
+        self._ipar[I_ELBOW] = self.modules.elbow_sign
+        self._ipar[I_USE_HMM] = int(self.use_hmm)
+        self._ipar[I_SIGMA_ONLINE] = int(sigma_mode == "online" and not self.use_hmm)
+        self._ipar[I_REVIVE_WINDOW] = revive_window
+        self._fpar[F_FORGET_F] = self.modules.forgetting_forward
+        self._fpar[F_FORGET_I] = self.modules.forgetting_inverse
+        self._fpar[F_MAX_TRACE] = self.modules.max_trace
+        self._recent = np.zeros((0, n))  # HMM-MOSAIC's error windows (none here)
+        self._buffer = np.zeros((0, n))
+        self._row = np.zeros(15)
+        self._ff_out = np.zeros(2)
+        self._diag = np.zeros(n)
         self.revive_window = revive_window
         self.revive_usage = float(revive_usage)
         self.revive_spread = float(revive_spread)
         self._mass = np.zeros(n)  # Σ λ_i over the module's life
         self._birth = np.zeros(n)  # learned transitions seen when module i was (re)initialised
         self._werr = np.zeros(n)  # Σ λ_i |e_i|² over the current window
-        self._n_seen = 0  # learned transitions so far
         self._next_check = revive_window
         self.revivals: list[tuple[int, int]] = []
+
+    # -- the kernels' scalars, kept in their arrays ------------------------------------------
+    def _fp(index: int, doc: str) -> property:  # type: ignore[misc]
+        def get(self: SoftmaxMOSAIC) -> float:
+            return float(self._fpar[index])
+
+        def put(self: SoftmaxMOSAIC, value: float) -> None:
+            self._fpar[index] = value
+
+        return property(get, put, doc=doc)
+
+    def _ip(index: int, doc: str, kind: type = int) -> property:  # type: ignore[misc]
+        def get(self: SoftmaxMOSAIC) -> int | bool:
+            return kind(self._ipar[index])
+
+        def put(self: SoftmaxMOSAIC, value: int) -> None:
+            self._ipar[index] = int(value)
+
+        return property(get, put, doc=doc)
+
+    sigma2 = _fp(F_SIGMA2, "σ² of the likelihood [(m/s²)²].")
+    sigma_rate = _fp(F_SIGMA_RATE, "η of the online σ² estimate, per learning step.")
+    sigma_min2 = _fp(F_SIGMA_MIN2, "Floor of σ² [(m/s²)²].")
+    prior_mixing = _fp(F_KAPPA, "κ of the temporal responsibility predictor.")
+    _has_prev = _ip(I_HAS_PREV, "A previous step of this movement was seen.", bool)
+    _fwd_pending = _ip(I_FWD_PENDING, "A transition awaits the forward models.", bool)
+    _fwd_valid = _ip(I_FWD_VALID, "Its forward errors are all finite.", bool)
+    _n_seen = _ip(I_N_SEEN, "Learned transitions so far (dead-module bookkeeping).")
+    _next_check = _ip(I_NEXT_CHECK, "Learned transitions at the next dead-module check.")
+    _n_recent = _ip(I_N_RECENT, "HMM-MOSAIC: forward errors since the last update.")
+    _n_buffered = _ip(I_N_BUFFERED, "HMM-MOSAIC: forward errors in the Baum-Welch window.")
+    del _fp, _ip
 
     # -- InverseModel ----------------------------------------------------------------------
     def start_movement(self) -> None:
@@ -260,37 +422,47 @@ class SoftmaxMOSAIC(InverseModelBase):
         self._fwd_pending = False
         self._fwd_valid = False
 
+    def kernel_state(self) -> tuple:
+        """The arrays of :func:`mosaic_step_feedforward` and :func:`mosaic_step_learn` (see
+        the layout beside them); they are this model's own, updated in place."""
+        m = self.modules
+        return (m.par, m.theta_f, m.cov_f, m.theta_i, m.cov_i, self._log_transmat,
+                self.responsibilities, self.sq_err, self._phi_act, self._phi_d,
+                self.module_commands, self._tau, self._q_prev, self._qd_prev, self._tau_act,
+                self._phi_tmp, self._fpar, self._ipar, self._mass, self._werr, self._recent,
+                self._buffer)
+
+    def compiled_learner(self) -> CompiledLearner:
+        """This model's kernels for the control loop's compiled path
+        (:mod:`motorlearn.learning.compiled`): the kernels :meth:`feedforward` and
+        :meth:`learn` call; ``grow`` runs :meth:`prepare_learn`."""
+
+        def grow() -> tuple:
+            self.prepare_learn()
+            return self.kernel_state()
+
+        return CompiledLearner(mosaic_step_feedforward, mosaic_step_learn, self.kernel_state(),
+                               grow)
+
     def feedforward(self, step: Step) -> np.ndarray:
         """τ̂_FF(t) = Σ λ_i τ̂_i [N·m]; updates the responsibilities from the forward errors."""
-        m = self.modules
-        observed = mosaic_feedforward(
-            m.par, m.elbow_sign, step.x, step.q, step.qd, step.tau_prev, float(step.dt),
-            self._has_prev, self._q_prev, self._qd_prev, m.theta_f, m.theta_i, self.use_hmm,
-            self._log_transmat, self.prior_mixing, self.sigma2, self.responsibilities,
-            self.sq_err, self._phi_act, self._phi_d, self.module_commands, self._tau,
-        )  # fmt: skip
-        if observed:
-            self._tau_act[:] = step.tau_prev
-            self._fwd_pending = True
-            self._fwd_valid = bool(np.all(np.isfinite(self.sq_err)))
-        self._q_prev[:] = step.q
-        self._qd_prev[:] = step.qd
-        self._has_prev = True
-        return self._tau.copy()
+        mosaic_step_feedforward(self.kernel_state(), step_row(step, self._row), self._ff_out,
+                                self._diag)
+        return self._ff_out.copy()
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """Every module learns in proportion to its current responsibility."""
-        m = self.modules
-        target = np.asarray(target, dtype=np.float64)
-        pending = self._fwd_pending and self._fwd_valid
-        if pending:
+        if mosaic_needs_python(self._ipar):
+            self.prepare_learn()
+        mosaic_step_learn(self.kernel_state(), step_row(step, self._row),
+                          np.ascontiguousarray(target, dtype=np.float64))
+
+    def prepare_learn(self) -> None:
+        """The part of the next update that runs in Python (the dead-module check and what
+        leads to it); the learn kernel then completes the update."""
+        if self._fwd_pending and self._fwd_valid:
             self._observe_errors(self.sq_err)
-        mosaic_learn(
-            m.par, m.elbow_sign, step.x, target, self.responsibilities, pending,
-            self._phi_act, self._tau_act, m.theta_f, m.cov_f, m.theta_i, m.cov_i,
-            m.forgetting_forward, m.forgetting_inverse, m.max_trace, self._phi_tmp,
-        )  # fmt: skip
-        self._fwd_pending = False
+        self._ipar[I_PREPARED] = 1
 
     def _observe_errors(self, sq_err: np.ndarray) -> None:
         """Hook run once per learned transition: the online σ estimate, dead-module check."""

@@ -1,0 +1,89 @@
+"""MOSAIC, HMM-MOSAIC and the global network run compiled in the control loop: their kernels
+give exactly the records and the learned state of the per-step Python path, through dead-module
+revivals, Baum-Welch windows and minibatch index draws (the parts served in Python), and
+exactly what their per-step Python implementation gave before they were compiled."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from motorlearn.experiments.compare import _schedule, load_compare_config, make_model
+from motorlearn.experiments.protocol import build_setup, make_plant, ou_desired
+from motorlearn.loop import run_movement
+
+# revive and Baum-Welch often, so that a short movement exercises every Python-served part
+CASES = {
+    "mosaic3": {"revive_window": 300, "revive_usage": 0.3},
+    "hmm_mosaic3": {"revive_window": 300, "revive_usage": 0.3, "em_window": 500},
+    "global_network": {},
+}
+DURATION = 1.5
+
+# tau_ff of the first learning movement (steps 700 and 1499, N·m) and the sum of |tau_ff| of
+# the query movement, as the per-step Python implementation of each model computed them
+# before the models were compiled (same scenario, same seeds; exact float64 values)
+PINNED = {
+    "mosaic3": (0.492966392015585, -0.15212363231567025, 5014.841703722194),
+    "hmm_mosaic3": (0.567029272930544, 0.14817456881055838, 5076.328301655979),
+    "global_network": (-2.2440887865227257, -1.0166869791142947, 5083.953439901428),
+}
+
+
+def _scenario(arch):
+    from motorlearn.experiments import architectures as registry
+
+    cfg = load_compare_config()
+    table = registry.get(arch).table
+    params = dict(cfg.params)
+    params[table] = dict(params[table], **CASES[arch])
+    cfg = dataclasses.replace(cfg, params=params)
+    setup = build_setup(cfg.protocol, 0)
+    rng = np.random.default_rng(0)
+    traj = ou_desired(cfg.protocol, DURATION, rng)
+    sched, ids = _schedule(DURATION, (0.3, 0.8), setup.objects, rng)
+    plant = make_plant(cfg.protocol, setup.arm, setup.objects[ids[0]])
+    return cfg, setup, traj, sched, plant
+
+
+def _run(arch, compiled, forbid_python=False):
+    cfg, setup, traj, sched, plant = _scenario(arch)
+    ctrl = setup.base.scaled(4.0)
+    model = make_model(arch, cfg, 0)
+    model.start_session(run_movement(plant, traj, ctrl, None).x)
+    if forbid_python:  # the compiled path must not call the per-step Python methods
+        def boom(*a, **k):
+            raise AssertionError("the compiled path called a Python method per step")
+        model.feedforward = boom
+        model.learn = boom
+    recs = [run_movement(plant, traj, ctrl, model, learn=True, environment_schedule=sched,
+                         compiled_ok=compiled) for _ in range(2)]
+    recs.append(run_movement(plant, traj, ctrl, model, learn=False, environment_schedule=sched,
+                             compiled_ok=compiled))
+    return model, recs, plant
+
+
+@pytest.mark.parametrize("arch", list(CASES))
+def test_compiled_path_equals_python_path_bit_for_bit(arch):
+    mc, rc, pc = _run(arch, True, forbid_python=True)
+    mp, rp, pp = _run(arch, False)
+    assert mc.compiled_learner() is not None
+    for a, b in zip(rc, rp, strict=True):
+        for key in ("q", "qd", "p", "v", "a", "F", "tau_ff", "tau_fb", "x", "diagnostics"):
+            np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+    for x, y in zip(mc.kernel_state(), mp.kernel_state(), strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(pc.state, pp.state)
+    if arch != "global_network":
+        assert mc.revivals == mp.revivals and len(mc.revivals) > 0  # revivals were served
+        assert mc.sigma2 == mp.sigma2
+    if arch == "hmm_mosaic3":
+        assert len(mc.em_history) == len(mp.em_history) > 0  # Baum-Welch windows were served
+        np.testing.assert_array_equal(mc.transmat, mp.transmat)
+    if arch == "global_network":
+        assert mc.n_updates == mp.n_updates > 64  # more Adam steps than one queue of draws
+    key = (float(rc[0].tau_ff[700, 0]), float(rc[0].tau_ff[1499, 1]),
+           float(np.abs(rc[2].tau_ff).sum()))
+    assert key == PINNED[arch]
