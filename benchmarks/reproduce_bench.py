@@ -7,7 +7,8 @@ Prints a table: the full `motorlearn reproduce` protocol (JIT cache warmed by a 
 and the simulation's real-time factor (simulated seconds per wall second) for one 20 s OU movement
 with object 3 under PD alone, PD + LWPR without learning, and PD + LWPR learning (feedback-error
 learning), each through the compiled path and the per-step Python path, with ratios to PD alone
-measured in the same run. Targets: full reproduction <= 15 s warm; learning loop >= 50x real time.
+measured in the same run. Targets: the protocol <= 10 s warm (`timing.wall_s`), the full
+reproduction with its figures <= 15 s; the protocol's learning >= 200x real time.
 With ``--seeds``, instead the claims at each seed (the seeds run in parallel on the sweep engine):
 
     python benchmarks/reproduce_bench.py --seeds 100,101,...
@@ -20,12 +21,15 @@ from __future__ import annotations
 
 import argparse
 import copy
+import os
+import tempfile
 import time
 
 import numpy as np
 
 from motorlearn.experiments.config import load_config
 from motorlearn.experiments.protocol import build_setup, make_plant, run_sequential_protocol
+from motorlearn.experiments.reproduce import EVALUATION_THREADS, run_reproduction
 from motorlearn.learning.fel import FeedbackErrorLearning
 from motorlearn.learning.lwpr_model import LWPRInverseModel
 from motorlearn.loop import run_movement
@@ -104,7 +108,15 @@ def main() -> None:
 
     t0 = time.perf_counter()
     res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False)
-    full = time.perf_counter() - t0
+    serial = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
+                                  threads=EVALUATION_THREADS)
+    protocol = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        run_reproduction(cfg, tmp, progress=False)
+        full = time.perf_counter() - t0
 
     # loop real-time factors on one movement with a model trained on object 3
     st = build_setup(cfg)
@@ -135,9 +147,12 @@ def main() -> None:
         ("PD + LWPR learning (FEL), Python loop", _rtf(learning(False), sim_s, args.repeats)),
     ]
     base = rows[0][1]
-    print(f"full reproduction (warm JIT cache): {full:.1f} s wall "
-          f"(target <= 15 s); protocol's own learning real-time factor "
-          f"{res.timing.real_time_factor['learning']:.0f}x")
+    print(f"load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"protocol, every movement in order in one thread: {serial:.1f} s wall")
+    print(f"protocol, evaluations on {EVALUATION_THREADS} thread(s) as `motorlearn reproduce` "
+          f"runs it (warm JIT cache): {protocol:.1f} s wall (target <= 10 s); its learning "
+          f"real-time factor {res.timing.real_time_factor['learning']:.0f}x (target >= 200x)")
+    print(f"full reproduction with its figures and report: {full:.1f} s wall (target <= 15 s)")
     print(f"RFs at the end: {res.n_rfs}; movement for the loop benchmark: {sim_s:.0f} s, "
           f"object 3, {model.size()} RFs")
     print()

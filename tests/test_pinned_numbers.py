@@ -37,22 +37,40 @@ def _measured(res) -> dict:
     return out
 
 
-def _check(name: str) -> None:
+def _check(name: str, threads: int = 0) -> None:
     entry = PINNED[name]
     path = entry["config"]
     cfg = load_config(None if path is None else Path(__file__).parent.parent / path)
-    res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False)
+    res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
+                                  threads=threads)
     assert res.seed == entry["seed"]
     got = _measured(res)
     diff = {k: (v, got[k]) for k, v in entry["pins"].items() if got[k] != v}
     assert not diff, f"pinned numbers changed (pinned, now): {diff}"
 
 
-def test_short_configuration_numbers_are_pinned():
-    _check("short")
+@pytest.mark.parametrize("threads", [0, 2])
+def test_short_configuration_numbers_are_pinned(threads):
+    """In order in one thread, and with the evaluations on two threads (on snapshots)."""
+    _check("short", threads)
+
+
+def test_evaluations_on_threads_give_the_whole_result_bit_for_bit():
+    """Everything results.json holds but the timing (curves, retention matrix, reach, sizes)
+    is the same whether the evaluations run in order or on threads."""
+    cfg = load_config(Path(__file__).parent.parent / PINNED["short"]["config"])
+    docs = []
+    for threads in (0, 3):
+        d = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
+                                    threads=threads).to_dict()
+        timing = d.pop("timing")
+        docs.append(d)
+        assert timing["simulated_s"]["evaluation"] > 0
+    assert docs[0] == docs[1]
 
 
 @pytest.mark.slow
 def test_default_configuration_table3_is_pinned():
-    """The README's Table 3 (``motorlearn reproduce`` at the default configuration)."""
-    _check("default")
+    """The README's Table 3 (``motorlearn reproduce`` at the default configuration, which
+    runs its evaluations on threads)."""
+    _check("default", threads=2)

@@ -20,8 +20,11 @@ RF counts after each session. Nothing here is specific to LWPR: ``model_factory`
 
 from __future__ import annotations
 
+import copy
+import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -55,6 +58,36 @@ def _progress(total: int, enabled: bool, desc: str):
     from tqdm.auto import tqdm
 
     return tqdm(total=total, desc=desc, disable=not enabled, leave=False, unit="mv")
+
+
+class _Evaluations:
+    """Movements with learning off, each run on a snapshot (a deep copy) of the model and the
+    plant taken when it is submitted, on ``threads`` worker threads while the caller goes on
+    learning. The compiled loop releases the GIL, so an evaluation runs on another core.
+
+    The result is the record the movement would have given in place: an evaluation with
+    learning off reads the model and leaves nothing behind that a later movement reads (the
+    plant is reset at the start of every movement), so the snapshot is indistinguishable from
+    the original (``tests/test_pinned_numbers.py`` checks it bit for bit). ``threads`` = 0 runs
+    every evaluation at once in the caller's thread."""
+
+    def __init__(self, threads: int) -> None:
+        self._pool = ThreadPoolExecutor(threads, "evaluation") if threads > 0 else None
+
+    def submit(self, run: Callable[..., MovementRecord], plant: Any, traj: Any, ctrl: Any,
+               model: InverseModel) -> Future:
+        """``run(plant, traj, ctrl, model, False)``: the record of ``plant`` following ``traj``
+        under ``ctrl`` + ``model`` with learning off, as a future."""
+        if self._pool is None:
+            fut: Future = Future()
+            fut.set_result(run(plant, traj, ctrl, model, False))
+            return fut
+        return self._pool.submit(run, copy.deepcopy(plant), traj, ctrl, copy.deepcopy(model),
+                                 False)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def build_setup(config: Config, seed: int | None = None) -> Setup:
@@ -158,10 +191,27 @@ def run_sequential_protocol(
     *,
     seed: int | None = None,
     progress: bool = True,
+    threads: int = 0,
 ) -> ProtocolResult:
     """Run the whole protocol; see the module docstring. Returns a
     :class:`~motorlearn.experiments.results.ProtocolResult` (``to_dict()``: the document of
-    ``results.json``)."""
+    ``results.json``).
+
+    ``threads`` > 0 runs the evaluations (learning off) on that many worker threads, each on a
+    snapshot of the model, while learning goes on; the results are bit-identical to
+    ``threads`` = 0 (everything in order in this thread) for a model whose evaluation leaves
+    no state behind, as LWPR's does. Models that carry state from one movement to the next
+    without learning (e.g. an HMM's belief) need ``threads`` = 0."""
+    evaluations = _Evaluations(int(threads))
+    try:
+        return _run_protocol(config, model_factory, seed, progress, evaluations)
+    finally:
+        evaluations.close()
+
+
+def _run_protocol(config: Config, model_factory: Callable[[Config], InverseModel],
+                  seed: int | None, progress: bool, evaluations: _Evaluations) -> ProtocolResult:
+    """The body of :func:`run_sequential_protocol`."""
     seed = config.seed if seed is None else int(seed)
     t_start = time.perf_counter()
     setup = build_setup(config, seed)
@@ -185,36 +235,46 @@ def run_sequential_protocol(
     fel = FeedbackErrorLearning(model, update_period=config.fel.update_period)
     sim = config.simulation
 
+    lock = threading.Lock()  # the accounts below, kept by evaluation threads too
+
     def run(plant: Any, traj: Any, ctrl: Any, m: InverseModel | None, learn: bool) -> MovementRecord:
         t0 = time.perf_counter()
-        rec = run_movement(plant, traj, ctrl, m, learn=learn, fel=fel if m is not None else None,
+        # an evaluation gets a FeedbackErrorLearning of its own (learning off: it only counts)
+        rec = run_movement(plant, traj, ctrl, m, learn=learn, fel=fel if learn else None,
                            force_filter_tau=sim.force_filter_tau, force_delay=sim.force_delay)
         kind = "learning" if learn else "evaluation"
-        wall[kind] += time.perf_counter() - t0
-        sim_time[kind] += len(rec) * config.simulation.dt
-        bar.update(1)
+        with lock:
+            wall[kind] += time.perf_counter() - t0
+            sim_time[kind] += len(rec) * config.simulation.dt
+            bar.update(1)
         return rec
+
+    def evaluate(plant: Any, traj: Any, m: InverseModel) -> Future:
+        """An evaluation (base gains, learning off) of ``m`` as it is now, as a future."""
+        return evaluations.submit(run, plant, traj, eval_ctrl, m)
 
     def obj_nmse(rec: MovementRecord) -> float:
         return object_nmse(rec.a_d, rec.a, axes)
 
-    def evaluate_tasks(done: dict[str, float]) -> list[float]:
+    def field_nmse(rec: MovementRecord) -> float:
+        return position_nmse(rec.p_d, rec.p)
+
+    def tasks_row(done: dict[str, Future]) -> list[tuple[Future, Callable]]:
         """A row of the retention matrix: every task with learning off (the objects on their
-        Table 3 trajectory, the reach in the field), reusing the evaluations in ``done``."""
-        row = []
+        Table 3 trajectory, the reach in the field), reusing the evaluations in ``done``; each
+        entry an evaluation and the nMSE to take of it."""
         for j, task in enumerate(OBJECT_NAMES):
             if task not in done:
-                done[task] = obj_nmse(run(plants[j], setup.trajectories(primary)[j], eval_ctrl, model, False))
-            row.append(done[task])
+                done[task] = evaluate(plants[j], setup.trajectories(primary)[j], model)
         if "force_field" not in done:
-            rec = run(plant_ff, setup.reach, eval_ctrl, model, False)
-            done["force_field"] = position_nmse(rec.p_d, rec.p)
-        row.append(done["force_field"])
-        return row
+            done["force_field"] = evaluate(plant_ff, setup.reach, model)
+        return [(done[t], obj_nmse) for t in OBJECT_NAMES] + [(done["force_field"], field_nmse)]
 
     table: dict[str, Any] = {}
-    matrix: list[list[float]] = []
-    curves: dict[str, Any] = {}
+    rows: list[list[tuple[Future, Callable]]] = []
+    train_curves: dict[str, list[float]] = {}
+    eval_runs: dict[str, list[Future]] = {}
+    held: dict[str, Future] = {}
     records: dict[str, Any] = {}
     size_by_session: dict[str, Any] = {}
     primary = "train" if config.objects.evaluate_on == "training" else "eval"
@@ -231,24 +291,21 @@ def run_sequential_protocol(
     rec_null = run(make_plant(config, arm, _null()), setup.reach, eval_ctrl, None, False)
     records["null_field_pd"] = rec_null
 
+    # learning, in order; every evaluation is submitted (a snapshot of the model as it is) and
+    # read once everything has been learned
     for i, name in enumerate(OBJECT_NAMES):
         ctrl = base.scaled(c.object_gain_scale[i])
         rec_sess = run(plants[i], setup.train[i], ctrl, None, False)
         table[name]["pd_training_gains"] = obj_nmse(rec_sess)
         model.start_session(rec_sess.x)
-        train_curve, eval_curve = [], []
+        train_curves[name], eval_runs[name] = [], []
         for _ in range(n_ep):
             rec_tr = run(plants[i], setup.train[i], ctrl, model, True)
-            train_curve.append(obj_nmse(rec_tr))
-            rec_ev = run(plants[i], setup.trajectories(primary)[i], eval_ctrl, model, False)
-            eval_curve.append(obj_nmse(rec_ev))
-        table[name]["pd_im"] = eval_curve[-1]
-        table[name][other_key]["pd_im"] = obj_nmse(
-            run(plants[i], setup.trajectories(secondary)[i], eval_ctrl, model, False))
-        records[f"{name}_pd_im"] = rec_ev
-        curves[name] = {"train_nmse": train_curve, "eval_nmse": eval_curve}
+            train_curves[name].append(obj_nmse(rec_tr))
+            eval_runs[name].append(evaluate(plants[i], setup.trajectories(primary)[i], model))
+        held[name] = evaluate(plants[i], setup.trajectories(secondary)[i], model)
         size_by_session[name] = _sizes(model)
-        matrix.append(evaluate_tasks({name: eval_curve[-1]}))
+        rows.append(tasks_row({name: eval_runs[name][-1]}))
 
     ctrl_ff = base.scaled(c.field_gain_scale) if c.field_gain_scale != 1.0 else base
     rec_sess = run(plant_ff, setup.reach, ctrl_ff, None, False)
@@ -258,32 +315,41 @@ def run_sequential_protocol(
     for _ in range(n_ff * config.force_field.reaches_per_epoch):
         rec_tr = run(plant_ff, setup.reach, ctrl_ff, model, True)
         by_trial.append(max_perpendicular_deviation(rec_tr.p, start, end))
-        nmse_by_trial.append(position_nmse(rec_tr.p_d, rec_tr.p))
+        nmse_by_trial.append(field_nmse(rec_tr))
         trial_records.append(rec_tr)
-    rec_ff_im = run(plant_ff, setup.reach, eval_ctrl, model, False)
+    size_by_session["force_field"] = _sizes(model)
+    ff_im = evaluate(plant_ff, setup.reach, model)
+    null_im = evaluate(make_plant(config, arm, _null()), setup.reach, model)
+    after = {name: (evaluate(plants[i], setup.trajectories(primary)[i], model),
+                    evaluate(plants[i], setup.trajectories(secondary)[i], model))
+             for i, name in enumerate(OBJECT_NAMES)}
+    rows.append(tasks_row({**{k: after[k][0] for k in OBJECT_NAMES}, "force_field": ff_im}))
+
+    # the evaluations, read in order
+    curves: dict[str, Any] = {}
+    for name in OBJECT_NAMES:
+        recs_ev = [f.result() for f in eval_runs[name]]
+        eval_curve = [obj_nmse(r) for r in recs_ev]
+        table[name]["pd_im"] = eval_curve[-1]
+        table[name][other_key]["pd_im"] = obj_nmse(held[name].result())
+        records[f"{name}_pd_im"] = recs_ev[-1]
+        curves[name] = {"train_nmse": train_curves[name], "eval_nmse": eval_curve}
+    rec_ff_im = ff_im.result()
     records["force_field_pd_im"] = rec_ff_im
     records["force_field_trials"] = trial_records
-    size_by_session["force_field"] = _sizes(model)
-    table["force_field"] = {
-        "pd": position_nmse(rec_ff_pd.p_d, rec_ff_pd.p),
-        "pd_im": position_nmse(rec_ff_im.p_d, rec_ff_im.p),
-    }
+    table["force_field"] = {"pd": field_nmse(rec_ff_pd), "pd_im": field_nmse(rec_ff_im)}
     curves["force_field"] = {
         "train_nmse": nmse_by_trial,
         "max_perpendicular_m": by_trial,
     }
-    rec_null_im = run(make_plant(config, arm, _null()), setup.reach, eval_ctrl, model, False)
-    records["null_field_pd_im"] = rec_null_im
-
-    for i, name in enumerate(OBJECT_NAMES):
-        rec_ret = run(plants[i], setup.trajectories(primary)[i], eval_ctrl, model, False)
+    rec_null_im = records["null_field_pd_im"] = null_im.result()
+    for name in OBJECT_NAMES:
+        rec_ret = after[name][0].result()
         table[name]["after_ff"] = obj_nmse(rec_ret)
-        table[name][other_key]["after_ff"] = obj_nmse(
-            run(plants[i], setup.trajectories(secondary)[i], eval_ctrl, model, False))
+        table[name][other_key]["after_ff"] = obj_nmse(after[name][1].result())
         table[name]["delta"] = table[name]["after_ff"] - table[name]["pd_im"]
         records[f"{name}_after_ff"] = rec_ret
-    matrix.append(evaluate_tasks({**{k: table[k]["after_ff"] for k in OBJECT_NAMES},
-                                  "force_field": table["force_field"]["pd_im"]}))
+    matrix = [[nmse(f.result()) for f, nmse in row] for row in rows]
     bar.close()
 
     def signed_max(rec: MovementRecord) -> float:

@@ -160,6 +160,11 @@ def choices_made(cfg: Config) -> list[str]:
     ]
 
 
+EVALUATION_THREADS = 1
+"""Threads that run the reproduction's evaluations (learning off, on snapshots of the model)
+while it learns; the results are bit-identical to running them in order."""
+
+
 def reproduction_results(config: Config, *, progress: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
     """Run the protocol with the LWPR model; no file is written.
 
@@ -173,7 +178,10 @@ def reproduction_results(config: Config, *, progress: bool = False) -> tuple[dic
     from motorlearn.experiments.retention import interference_diagnosis
     from motorlearn.learning.lwpr_model import LWPRInverseModel
 
-    result = run_sequential_protocol(config, LWPRInverseModel.from_config, progress=progress)
+    # LWPR's evaluations leave no state behind: they run on a thread of their own beside the
+    # learning (the machine's second core)
+    result = run_sequential_protocol(config, LWPRInverseModel.from_config, progress=progress,
+                                     threads=EVALUATION_THREADS)
     recs = result.records
     result = result.with_extras(interference=interference_diagnosis(
         result.model,

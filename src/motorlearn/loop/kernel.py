@@ -61,7 +61,7 @@ BAD_TORQUE = 4
 """The torque of step i (τ̂_FF + τ_FB) is not finite; the plant was not stepped."""
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def movement_steps(i0, ff_kernel, learn_kernel, lstate, plant_kernels, use_model, learn, period,
                    alpha, n_delay,
                    state, meas, tau_hold, par, env_M, env_B, env_K, env_rest, env_at,

@@ -52,6 +52,11 @@ from motorlearn.loop.record import MovementRecord, desired_record
 
 __all__ = ["MovementRecord", "run_movement"]
 
+# numba flags its first-class function type (how the learner's kernels reach the loop)
+# experimental whenever it types a call; said once here rather than per movement, because
+# warnings.catch_warnings() is not thread-safe and movements run on several threads
+warnings.filterwarnings("ignore", message="First-class function type", module="numba")
+
 
 def _schedule(environment_schedule: Sequence[tuple[float, Any]] | None, t: np.ndarray):
     """(switch step indices, environments) of a validated schedule."""
@@ -223,21 +228,18 @@ def run_movement(
     diag = np.zeros(k)
     n_updates = np.zeros(1, dtype=np.int64)
     i = 0
-    with warnings.catch_warnings():
-        # numba flags its first-class function type (how the kernels are passed) experimental
-        warnings.filterwarnings("ignore", message="First-class function type")
-        while True:
-            i, code = body(
-                i, *kernels, lstate, _k.PLANT_KERNELS, model is not None, bool(learn), period, alpha, n_delay,
-                state, meas, tau_hold, arm_params, env_M, env_B, env_K, env_rest, env_at,
-                int(plant.method_id), int(plant.substeps), dt, Kp, Kd, q_d, qd_d, rec.x, f_filt,
-                steps, prev_ff, tau_prev, target, ff, diag, n_updates, rec.q, rec.qd, rec.p,
-                rec.v, rec.a, rec.F, rec.tau_ff, rec.tau_fb, rec.diagnostics,
-            )
-            if code == _k.GROW:
-                lstate = compiled.grow()  # type: ignore[union-attr]
-                continue
-            break
+    while True:
+        i, code = body(
+            i, *kernels, lstate, _k.PLANT_KERNELS, model is not None, bool(learn), period, alpha, n_delay,
+            state, meas, tau_hold, arm_params, env_M, env_B, env_K, env_rest, env_at,
+            int(plant.method_id), int(plant.substeps), dt, Kp, Kd, q_d, qd_d, rec.x, f_filt,
+            steps, prev_ff, tau_prev, target, ff, diag, n_updates, rec.q, rec.qd, rec.p,
+            rec.v, rec.a, rec.F, rec.tau_ff, rec.tau_fb, rec.diagnostics,
+        )
+        if code == _k.GROW:
+            lstate = compiled.grow()  # type: ignore[union-attr]
+            continue
+        break
     if fel is not None:
         fel.n_updates += int(n_updates[0])
     if code == _k.REFUSED:
