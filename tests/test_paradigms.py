@@ -200,6 +200,14 @@ def test_lwpr_without_force_is_a_six_input_network_blind_to_force():
     assert np.array_equal(a, b)
     full = build_model("lwpr", settings, 0)
     assert full.lwpr.n_in == 8
+    # its receptive fields live in the 6-D desired-state space: the comparison's RF ownership
+    # reads them from 8-wide inputs
+    idx = models[0].most_active_rf(recs[0].x)
+    assert idx.shape == (len(recs[0].x),)
+    assert 0 <= idx.min() and idx.max() < models[0].n_rfs()[0]
+    moved = recs[0].x.copy()
+    moved[:, 6:8] += 50.0
+    np.testing.assert_array_equal(models[0].most_active_rf(moved), idx)
 
 
 def test_the_scorecard_builds_every_arm_level_model_through_the_registry(monkeypatch):
