@@ -17,6 +17,9 @@ from motorlearn.errors import PlantDiverged
 from motorlearn.experiments.rundir import verify_manifest
 from motorlearn.paradigms.language import load_paradigm
 
+# the measures of 3-trial blocks average empty selections (what is tested here is the folder)
+pytestmark = pytest.mark.filterwarnings("ignore:Mean of empty slice", "ignore:invalid value")
+
 PARADIGM = """
 name = "mine"
 seed = 1
