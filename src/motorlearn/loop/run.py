@@ -19,7 +19,8 @@ which is what tracking of a_d(t) is measured on.
 
 Steps 1-5 are written once (:func:`motorlearn.loop.kernel.movement_steps`). When the model
 offers its kernels (``model.compiled_learner()``, a
-:class:`~motorlearn.learning.compiled.CompiledLearner`, e.g. the LWPR model), and for PD alone,
+:class:`~motorlearn.learning.compiled.CompiledLearner`: LWPR, MOSAIC, HMM-MOSAIC, the global
+network and the trial-level adapter do), and for PD alone,
 the movement runs compiled; otherwise the same function runs as Python and calls the model's
 ``feedforward`` / ``learn`` once per step. Both paths give bit-identical records, and both stop
 with :class:`~motorlearn.errors.PlantDiverged` at the first step whose torque or resulting
