@@ -173,3 +173,98 @@ def test_rf_sessions_label_each_rf_by_the_session_that_created_it():
     counts = [int(np.sum(lab == s)) for s in range(3)]
     assert counts == [sizes[0], sizes[1] - sizes[0], sizes[2] - sizes[1]]
     assert all(c > 0 for c in counts)
+
+
+def _session(rng: np.random.Generator, force_sd: float, n: int = 400) -> np.ndarray:
+    """(n, 8) physical inputs: the desired state spread as in an object session, the force
+    inputs with standard deviation ``force_sd`` [N]."""
+    x = rng.normal(0.0, 0.1, (n, 8))
+    x[:, 6:8] = rng.normal(0.0, force_sd, (n, 2))
+    return x
+
+
+def _force_model(**kw):
+    from motorlearn.learning.lwpr_model import LWPRInverseModel
+
+    ranges = [[-1.0, 1.0]] * 6 + [[-18.0, 18.0]] * 2
+    return LWPRInverseModel(ranges, [[-10.0, 10.0]] * 2, update_D=False, **kw)
+
+
+def test_force_metric_session_is_eq_3_5_as_printed():
+    rng = np.random.default_rng(0)
+    m = _force_model()
+    light, heavy = _session(rng, 0.6), _session(rng, 3.0)
+    m.start_session(light)
+    m.start_session(heavy)
+    var = np.asarray(m.session_variances)
+    expect = np.maximum(m.normalise_inputs(heavy).var(axis=0), m.variance_floor)
+    np.testing.assert_allclose(var[1], expect, rtol=1e-12)
+    np.testing.assert_allclose(m.lwpr.init_D if np.ndim(m.lwpr.init_D) == 1
+                               else np.diag(m.lwpr.init_D), m.h / expect, rtol=1e-12)
+    # the heavy session's RFs are about 5x wider in F than the light one's
+    assert np.all(np.sqrt(var[1, 6:8] / var[0, 6:8]) > 4.0)
+
+
+def test_force_metric_narrowest_keeps_later_rfs_as_narrow_in_force_as_the_first():
+    rng = np.random.default_rng(1)
+    m = _force_model(force_metric="narrowest")
+    light, heavy = _session(rng, 0.6), _session(rng, 3.0)
+    m.start_session(light)
+    m.start_session(heavy)
+    var = np.asarray(m.session_variances)
+    # force inputs: the light session's variance; the desired-state inputs: the heavy one's own
+    np.testing.assert_allclose(var[1, 6:8], var[0, 6:8], rtol=1e-12)
+    np.testing.assert_allclose(var[1, :6], m.normalise_inputs(heavy).var(axis=0)[:6], rtol=1e-12)
+    # a light session after a heavy one keeps its own (narrower) variance
+    m2 = _force_model(force_metric="narrowest")
+    m2.start_session(heavy)
+    m2.start_session(light)
+    v2 = np.asarray(m2.session_variances)
+    np.testing.assert_allclose(v2[1, 6:8], m2.normalise_inputs(light).var(axis=0)[6:8], rtol=1e-12)
+    # and the heavy session's RFs answer less on the light session's inputs
+    share = {}
+    for rule in ("session", "narrowest"):
+        mm = _force_model(force_metric=rule)
+        mm.start_session(light)
+        for x in light[:100]:
+            mm.lwpr.update(mm.normalise_inputs(x), np.zeros(2))
+        mm.start_session(heavy)
+        for x in heavy[:200]:
+            mm.lwpr.update(mm.normalise_inputs(x), np.zeros(2))
+        w = mm.lwpr.activations(mm.normalise_inputs(light[100:]), 0)
+        later = mm.rf_sessions(0) == 1
+        share[rule] = float(np.mean(w[:, later].sum(1) / w.sum(1)))
+    assert share["narrowest"] < 0.5 * share["session"]
+
+
+def test_force_sigma_max_caps_the_force_inputs_sigma_only():
+    rng = np.random.default_rng(2)
+    heavy = _session(rng, 3.0)
+    m = _force_model(force_sigma_max=1.2)
+    d = m.session_metric(heavy)
+    free = _force_model().session_metric(heavy)
+    np.testing.assert_allclose(d[:6], free[:6], rtol=1e-12)
+    np.testing.assert_allclose(m.h / d[6:8], (1.2 / 18.0) ** 2, rtol=1e-12)
+    # a session whose force spread is below the cap is unchanged
+    light = _session(rng, 0.6)
+    np.testing.assert_allclose(m.session_metric(light), _force_model().session_metric(light))
+    # the variance floor still bounds it below
+    tiny = _force_model(force_sigma_max=1e-6, variance_floor=1e-3).session_metric(heavy)
+    np.testing.assert_allclose(m.h / tiny[6:8], 1e-3, rtol=1e-12)
+
+
+@pytest.mark.parametrize("key, bad", [("force_metric", "widest"), ("force_metric", 1),
+                                      ("force_sigma_max", -1.0), ("force_sigma_max", float("nan")),
+                                      ("force_sigma_max", "2")])
+def test_force_options_refuse_bad_values_naming_the_key(key, bad):
+    with pytest.raises(ValueError, match=key):
+        _force_model(**{key: bad})
+
+
+@pytest.mark.parametrize("key, bad", [("force_metric", "widest"), ("force_sigma_max", -2.0)])
+def test_force_options_are_config_keys_refused_by_name(key, bad):
+    from motorlearn.errors import ConfigError
+    from motorlearn.experiments.config import config_from_dict
+
+    with pytest.raises(ConfigError, match=f"lwpr.{key}"):
+        config_from_dict({"lwpr": {key: bad}})

@@ -232,6 +232,22 @@ class LWPRConfig:
     variance_floor: float = 1e-3
     """Floor of σ² (normalised units) in eq. 3.5, for inputs that barely vary in a session
     (e.g. x in a straight forward reach)."""
+    force_metric: str = "session"
+    """σ² of the force inputs (F_x, F_y) in eq. 3.5: ``session`` (that session's, as printed)
+    or ``narrowest`` (the smallest over the sessions so far). Read per session, eq. 3.5 makes a
+    heavy object's RFs as wide in F as its own force spread, several times a light object's
+    whole force range, so that they answer on the light object's inputs; ``narrowest`` keeps
+    every later session's RFs as narrow in F as the lightest object's. Measured on the tuning
+    seeds 2009, 1-3: ``narrowest`` makes object 1's ratio after the field / after its session
+    117-197 (default 38-49) with 943-1071 RFs per output, and the field's hook 5-8 mm: the
+    heavy objects' RFs near F ≈ 0 still answer on object 1, and narrowed in F their local
+    models learn less of the force's effect (see the report's findings). Default: as printed."""
+    force_sigma_max: float = 0.0
+    """Upper bound of σ of the force inputs in eq. 3.5 [N] (0: none): a fixed force scale
+    beyond which no session's RFs are wider in F. Measured on the tuning seeds 2009, 1-3:
+    1.2 N gives object 1's ratio 83-165 and 374-411 RFs, 2.4 N 54-60 and 186-214 RFs (default
+    38-49, 172 RFs at seed 2009); with an update cutoff of 0.1 the ratio is 8.7-20 but the
+    field's trained hook 5-12 mm (see the report's findings). Default: no cap."""
     init_alpha: float = 50.0
     """Learning rate of the distance metric (reference default)."""
     update_D: bool = False

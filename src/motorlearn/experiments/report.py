@@ -183,6 +183,12 @@ RETENTION_FINDINGS = [
     "| forget_by_activation, λ 0.99 | 2009, 1-3 | 0.036-0.052 | 0.32-0.54 | 6.2-13 | 1.1-2.0 | 1.03-1.15 | hook 3.0-6.4 mm at 4 of 4, trial-2 ratio at 3 |",
     "| update_cutoff 0.1, λ 0.999 | 2009, 1-3 | 0.044-0.068 | 0.28-0.51 | 5.9-9.8 | 1.2-1.5 | 1.00-1.01 | hook 6-10 mm at 4 of 4, fall < 1000 at 3 |",
     "| forget_by_activation, F over ±12 N | 2009, 1-3 | 0.021-0.087 | 0.085-0.14 | 1.7-4.3 | 0.4-1.1 | 1.01-1.08 | objects 2-3 not learned at 3 of 4 |",
+    "| force_sigma_max 2.4 N | 2009, 1-3 | 0.005-0.011 | 0.31-0.60 | 54-60 | 4.9-5.7 | 1.46-1.61 | hook 2.27 mm at seed 2, trial-2 ratio at 2; 186-214 RFs |",
+    "| force_sigma_max 1.2 N | 2009, 1-3 | 0.005-0.011 | 0.85-1.23 | 83-165 | 4.1-6.8 | 1.12-1.31 | hook 2.7-15 mm at 4, fall < 1000 at 1; 374-411 RFs |",
+    "| force_metric narrowest | 2009, 1-3 | 0.005-0.011 | 1.02-1.76 | 117-197 | 1.4-2.8 | 0.98-1.20 | hook 5.2-7.9 mm and trial-2 ratio at 4; 943-1071 RFs |",
+    "| update_cutoff 0.1, λ 0.99 | 2009, 1-3 | 0.016-0.043 | 0.34-0.62 | 10-22 | 1.9-3.3 | 0.92-1.07 | hook 2.7-7.2 mm and trial-2 ratio at 4, fall < 1000 at 1 |",
+    "| update_cutoff 0.1, force_sigma_max 2.4 N | 2009, 1-3 | 0.016-0.043 | 0.54-0.58 | 13-35 | 2.5-3.2 | 1.00-1.07 | hook 4.8-7.9 mm and trial-2 ratio at 4, fall < 1000 at 1 |",
+    "| update_cutoff 0.1, force_sigma_max 1.2 N | 2009, 1-3 | 0.016-0.043 | 0.19-0.38 | 8.7-20 | 0.78-2.1 | 1.01-1.06 | hook 4.9-12 mm at 4, trial-2 ratio at 2, fall < 1000 at 1; 377-434 RFs |",
     "",
     "Also measured at seed 2009 and rejected (object 1's ratio; what fails): update_D (9.7; "
     "trial 2), w_gen 0.3 (37; 420 RFs), fel.update_period 20 (26), eq. 3.5 with p and v "
@@ -202,6 +208,33 @@ RETENTION_FINDINGS = [
     "the rest: a light object's force range lies inside a heavy one's, so eq. 3.5's RFs cannot "
     "separate them by F, and the regression that would make separation unnecessary (inertia "
     "carried by F) makes the force loop unstable for the heavy objects.",
+    "7. *Eq. 3.5 read per dimension for the force inputs* (`lwpr.force_metric`, "
+    "`lwpr.force_sigma_max`; the last six rows of the front above). Read per session, eq. 3.5 "
+    "makes object 2's RFs σ ≈ 2.5-3 N wide in F and object 3's 4.5-5.4 N, against object 1's "
+    "0.6 N (seed 2009, PD-alone inputs of each session; object 1's F_x variance sits at the "
+    "variance floor). Two readings that keep a heavy session's RFs from being wider in F than "
+    "a light one's were measured: σ² of the force inputs the smallest over the sessions so far "
+    "(`narrowest`), and σ capped at a fixed force scale (1.2 and 2.4 N; object 1's forces span "
+    "about ±2 N). Neither separates the objects; both make retention worse and multiply the "
+    "RFs, with or without an update cutoff of 0.1. Why, measured at seed 2009 with the cap of "
+    "1.2 N and the cutoff (retention matrix: object 1 0.022 after its own session, 0.13 after "
+    "object 2's, 0.27 after object 3's, 0.23 after the field): (a) *narrow RFs in F do not "
+    "leave object 1's space.* Every object passes through F ≈ 0 whenever its acceleration, "
+    "velocity and spring deflection are small, so the heavy sessions create RFs there too "
+    "(191 and 173 new RFs per output instead of 56 and 55), and eq. 3.5 with h = 0.5 makes "
+    "every RF fall to w_gen only about 3σ from its centre in every other input (w = "
+    "exp(−(Δ/σ)²/4)): each RF spans its session's whole spread of desired accelerations. "
+    "Object 2's RFs still carry 37% of the activation on object 1's inputs (47% at the "
+    "default). (b) *A narrow RF sees too little of F to learn its slope.* The local model of "
+    "an RF is fit on the data inside it; narrowed in F, that data hardly varies F "
+    "independently of a_d, and the regression explains the object's inertia by a_d: object "
+    "2's RFs' mean ∂τ̂/∂F on object 1's inputs is −0.32 (shoulder, x) against −0.58 at the "
+    "default and Jᵀ's −0.63. Object 1's own RFs, protected by the cutoff, have −0.07: object "
+    "1's session varies F by ±2 N only, so they never learn the force's effect at all and are "
+    "right for object 1 alone. The separation route (narrow RFs in F) and the attribution "
+    "route (wide RFs that see F vary) pull eq. 3.5's force metric in opposite directions; "
+    "neither reading of it reaches the paper's retention. The defaults stay eq. 3.5 as "
+    "printed (`force_metric = \"session\"`, no cap).",
 ]
 
 

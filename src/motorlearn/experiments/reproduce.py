@@ -69,6 +69,9 @@ def choices_made(cfg: Config) -> list[str]:
     source = f"`{c.gains}`" if c.Kp is None else "explicit gains"
     gains_text = (f"{source}: K_p = {np.round(kp, 6).tolist()} N·m/rad, K_d = "
                   f"{np.round(kd, 6).tolist()} N·m·s/rad")
+    force_var = ("each session's own, as printed" if lw.force_metric == "session"
+                 else "the smallest over the sessions so far")
+    force_cap = f"σ capped at {lw.force_sigma_max} N" if lw.force_sigma_max > 0 else "no cap"
     return [
         f"Arm: `{cfg.arm.preset}` segment parameters (Shadmehr & Mussa-Ivaldi 1994, the "
         "experiment the paper's force field follows), shoulder at "
@@ -142,6 +145,9 @@ def choices_made(cfg: Config) -> list[str]:
         f"(τ = {lw.tau_lambda}), w_prune = {lw.w_prune}, kernel = {lw.kernel}, update cutoff "
         f"{lw.update_cutoff} (the reference's 0.001). The feed-forward torque is 0 where no "
         "RF is trustworthy yet.",
+        f"Eq. 3.5's σ² of the force inputs: {force_var}, {force_cap} (`lwpr.force_metric`, "
+        "`lwpr.force_sigma_max`; the narrower readings lose more of object 1 and multiply the "
+        "RFs: see the findings).",
         ("Forgetting by activation (this library's; `lwpr.forget_by_activation`): an update at "
          "activation w discounts an RF's statistics by λ^w instead of λ, so that an RF that "
          "later sessions' data reach at a low activation is not emptied of its own session "

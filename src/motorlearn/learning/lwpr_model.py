@@ -16,6 +16,16 @@ would otherwise give an infinitely narrow RF). Following the reference library's
 sessions keep the metric they learned. This is what lets the network retain the objects while
 it learns the force field: overwriting the metric of every RF would change what old RFs
 represent (their activation region) without new data about their old task.
+
+The force inputs (F_x, F_y) may be read differently (``force_metric``, ``force_sigma_max``;
+the paper is silent on how eq. 3.5 treats a session whose forces are much larger than an
+earlier one's). Eq. 3.5 read per session makes a heavy object's RFs as wide in F as that
+object's own force spread, several times a light object's whole force range, so the heavy
+object's RFs answer on the light object's inputs and the force input no longer separates the
+contexts (the paper's discussion: a new task must "occupy a different space (i.e., activate
+different RFs)"). ``force_metric = "narrowest"`` takes σ² of the force inputs as the smallest
+seen in any session so far (no session makes RFs wider in F than an earlier one's);
+``force_sigma_max`` caps σ of the force inputs at a fixed force scale [N].
 """
 
 from __future__ import annotations
@@ -37,7 +47,10 @@ from motorlearn.lwpr.model import (
 )
 from motorlearn.lwpr.parameters import PARAMETERS as LWPR_PARAMETERS
 
-__all__ = ["LWPRInverseModel"]
+__all__ = ["FORCE_INPUTS", "LWPRInverseModel"]
+
+FORCE_INPUTS = slice(6, 8)
+"""Where the interaction force (F_x, F_y) sits in the 8 inputs."""
 
 
 def _centre_keys(lw: Any, output: int) -> set[bytes]:
@@ -64,6 +77,11 @@ class LWPRInverseModel(InverseModelBase):
         Scale of eq. 3.5's initial metric (paper: 0.5).
     variance_floor:
         Lower bound of σᵢ² in normalised units in eq. 3.5.
+    force_metric:
+        σ² of the force inputs in eq. 3.5: ``"session"`` (this session's, as printed) or
+        ``"narrowest"`` (the smallest over the sessions so far, this one included).
+    force_sigma_max:
+        Upper bound of σ of the force inputs in eq. 3.5 [N] (0: none).
     initial_D:
         init_D before the first session (scalar, normalised units); eq. 3.5 replaces it at
         every :meth:`start_session`.
@@ -83,6 +101,8 @@ class LWPRInverseModel(InverseModelBase):
         *,
         h: float = 0.5,
         variance_floor: float = 1e-3,
+        force_metric: str = "session",
+        force_sigma_max: float = 0.0,
         initial_D: float = 25.0,
         **lwpr_kwargs: Any,
     ) -> None:
@@ -93,6 +113,9 @@ class LWPRInverseModel(InverseModelBase):
         self.h = MODEL_PARAMETERS["h"].check("h", h)
         self.variance_floor = MODEL_PARAMETERS["variance_floor"].check("variance_floor",
                                                                        variance_floor)
+        self.force_metric = MODEL_PARAMETERS["force_metric"].check("force_metric", force_metric)
+        self.force_sigma_max = MODEL_PARAMETERS["force_sigma_max"].check("force_sigma_max",
+                                                                         force_sigma_max)
         self._in_scale = 1.0 / self._in_half
         self.lwpr = LWPR(8, 2, init_D=initial_D, diag_only=lwpr_kwargs.pop("diag_only", True), **lwpr_kwargs)
         self.session_variances: list[list[float]] = []
@@ -131,12 +154,19 @@ class LWPRInverseModel(InverseModelBase):
         if not np.all(np.isfinite(xs)):
             raise ValueError("inputs: contains NaN or infinite values")
         var = np.maximum(self.normalise_inputs(xs).var(axis=0), self.variance_floor)
+        if self.force_sigma_max > 0.0:
+            cap = (self.force_sigma_max / self._in_half[FORCE_INPUTS]) ** 2
+            var[FORCE_INPUTS] = np.maximum(np.minimum(var[FORCE_INPUTS], cap), self.variance_floor)
         return self.h / var
 
     # ------------------------------------------------------------------ InverseModel
     def start_session(self, inputs: np.ndarray) -> None:
-        """Eq. 3.5: init_D = h·diag(1/σ²) from this session's inputs (RFs created from now on)."""
+        """Eq. 3.5: init_D = h·diag(1/σ²) from this session's inputs (RFs created from now on);
+        with ``force_metric = "narrowest"`` the force inputs' σ² is the smallest so far."""
         d = self.session_metric(inputs)
+        if self.force_metric == "narrowest" and self.session_variances:
+            earlier = np.min(np.asarray(self.session_variances)[:, FORCE_INPUTS], axis=0)
+            d[FORCE_INPUTS] = np.maximum(d[FORCE_INPUTS], self.h / earlier)
         self.lwpr.init_D = d
         self.session_variances.append((self.h / d).tolist())
         self._session_centres.append([_centre_keys(self.lwpr, o) for o in range(2)])

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from motorlearn.constraints import Interval
+from motorlearn.constraints import Interval, Options
 
 __all__ = ["PARAMETERS"]
 
@@ -14,4 +14,9 @@ PARAMETERS = {
     "h": Interval(0.0, math.inf, "neither"),
     # floor of σ² (normalised units) in eq. 3.5
     "variance_floor": Interval(0.0, math.inf, "neither"),
+    # eq. 3.5's σ² of the force inputs: this session's ("session", as printed) or the smallest
+    # over the sessions so far ("narrowest")
+    "force_metric": Options(("session", "narrowest")),
+    # cap of the force inputs' σ in eq. 3.5 [N] (0: no cap)
+    "force_sigma_max": Interval(0.0, math.inf, "left"),
 }
