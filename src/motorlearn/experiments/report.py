@@ -233,8 +233,14 @@ RETENTION_FINDINGS = [
     "1's session varies F by ±2 N only, so they never learn the force's effect at all and are "
     "right for object 1 alone. The separation route (narrow RFs in F) and the attribution "
     "route (wide RFs that see F vary) pull eq. 3.5's force metric in opposite directions; "
-    "neither reading of it reaches the paper's retention. The defaults stay eq. 3.5 as "
-    "printed (`force_metric = \"session\"`, no cap).",
+    "neither reading of it reaches the paper's retention. On the front of acquisition "
+    "against retention (object 1's PD + model / PD alone against its after FF / after its "
+    "session) the three readings without a cutoff are dominated by the default (the same "
+    "acquisition, a worse ratio); with the cutoff only the 1.2 N cap reaches the front (8.7-20 "
+    "at 0.016-0.043 × PD alone, beside forgetting by activation's 6.2-13 at 0.036-0.052), "
+    "and, like every point there, it buys the ratio with acquisition and with the field: "
+    "after the field object 1 is still 0.19-0.38 × PD alone. The knee stays the default, and "
+    "eq. 3.5 stays as printed (`force_metric = \"session\"`, no cap).",
 ]
 
 
