@@ -74,7 +74,10 @@ def test_compiled_path_equals_python_path_bit_for_bit(arch):
         for key in ("q", "qd", "p", "v", "a", "F", "tau_ff", "tau_fb", "x", "diagnostics"):
             np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
     for x, y in zip(mc.kernel_state(), mp.kernel_state(), strict=True):
-        np.testing.assert_array_equal(x, y)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y)
+        else:  # the entry points other files' kernels reach through the state
+            assert x == y
     np.testing.assert_array_equal(pc.state, pp.state)
     if arch != "global_network":
         assert mc.revivals == mp.revivals and len(mc.revivals) > 0  # revivals were served

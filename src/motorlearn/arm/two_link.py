@@ -21,11 +21,12 @@ a (10,) array in the order of :data:`ARM_PARAM_LAYOUT` (see :meth:`TwoLinkArm.pa
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 ARM_PARAM_LAYOUT: tuple[str, ...] = (
     "l1",
@@ -212,6 +213,59 @@ def joint_trajectory_kernel(par, p, v, a, elbow_sign, q, qd, qdd):
         qdd[i, 0] = (j22 * r1 - j12 * r2) / det
         qdd[i, 1] = (-j21 * r1 + j11 * r2) / det
     return -1, min_s2
+
+
+# ----------------------------------------------------------------------------------------------
+# Entry points for other files' kernels (first-class functions)
+# ----------------------------------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def arm_terms(par, q1, q2, qd1, qd2):
+    """Every term of eq. 2.1 at one state: (p_x, p_y, J11, J12, J21, J22, J̇11, J̇12, J̇21, J̇22,
+    I11, I12, I22, C11, C12, C21, C22), as :func:`arm_fk`, :func:`arm_jacobian`,
+    :func:`arm_jacobian_dot`, :func:`arm_inertia` and :func:`arm_coriolis` return them."""
+    px, py = arm_fk(par, q1, q2)
+    j11, j12, j21, j22 = arm_jacobian(par, q1, q2)
+    d11, d12, d21, d22 = arm_jacobian_dot(par, q1, q2, qd1, qd2)
+    i11, i12, i22 = arm_inertia(par, q2)
+    c11, c12, c21, c22 = arm_coriolis(par, q2, qd1, qd2)
+    return (px, py, j11, j12, j21, j22, d11, d12, d21, d22, i11, i12, i22,
+            c11, c12, c21, c22)  # fmt: skip
+
+
+_f8 = types.float64
+ARM_TERMS_SIGNATURE = types.UniTuple(_f8, 17)(types.float64[::1], _f8, _f8, _f8, _f8)
+IK_SIGNATURE = types.float64[:, ::1](types.float64[::1], types.float64[:, ::1], _f8)
+
+
+@njit(ARM_TERMS_SIGNATURE, cache=True)
+def arm_terms_entry(par, q1, q2, qd1, qd2):
+    """:func:`arm_terms` with an explicit signature ((10,) C-contiguous float64 parameters,
+    float64 angles [rad] and velocities [rad/s]): the entry point other files' kernels call,
+    as a first-class function. numba caches a kernel together with copies of the kernels it
+    calls directly, keyed on its own file only; called through this pointer, the arm's
+    arithmetic stays in this file's cache, which numba invalidates when this file changes
+    (see :mod:`motorlearn.loop.kernel`). One call computes every term once (the trigonometric
+    functions of θ₁ and θ₁ + θ₂ are shared)."""
+    return arm_terms(par, q1, q2, qd1, qd2)
+
+
+@njit(IK_SIGNATURE, cache=True)
+def ik_entry(par, p, elbow_sign):
+    """:func:`ik_batch` with an explicit signature (see :func:`arm_terms_entry`); the elbow
+    sign ±1 is a float64 (the product with it rounds as with an integer)."""
+    return ik_batch(par, p, elbow_sign)
+
+
+ARM_KERNELS = ((arm_terms_entry,), (ik_entry,))
+"""The arm's entry points, passed to other files' kernels as first-class functions (1-tuples:
+numba types a 1-tuple of an explicitly typed function as a first-class function):
+``arm_kernels[0][0]`` is :func:`arm_terms_entry`, ``arm_kernels[1][0]`` :func:`ik_entry`."""
+
+warnings.filterwarnings("ignore", message="First-class function type", module="numba")
+ARM_KERNELS_TYPE = types.Tuple((types.UniTuple(types.FunctionType(ARM_TERMS_SIGNATURE), 1),
+                                types.UniTuple(types.FunctionType(IK_SIGNATURE), 1)))  # fmt: skip
+"""numba's type of :data:`ARM_KERNELS` (``numba.typeof(ARM_KERNELS)``), for explicit
+signatures that take it."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -508,4 +562,5 @@ class TwoLinkArm:
         return q, qd, qdd
 
 
-__all__ = ["ARM_PARAM_LAYOUT", "ArmParameters", "TwoLinkArm"]
+__all__ = ["ARM_KERNELS", "ARM_KERNELS_TYPE", "ARM_PARAM_LAYOUT", "ArmParameters", "TwoLinkArm",
+           "arm_terms_entry", "ik_entry"]

@@ -13,7 +13,8 @@ when the other file changes. So kernels call across files only through first-cla
 pointers (numba's function type, keyed by signature): the learner's two kernels, the plant
 step, the hand measurements and eq. 3.6 (their explicitly typed entry points
 ``plant_step_entry``, ``hand_measurements_entry``, ``pd_torque_entry``) reach this loop as
-1-tuples of functions. The loop's cache then holds no copy of any other file's code, and one
+1-tuples of functions, and so do the arm's (``arm_terms_entry``, ``ik_entry``), which the
+loop hands on to the plant's. The loop's cache then holds no copy of any other file's code, and one
 cached machine code serves every learner whose state tuple has the same types. (The
 alternative, compiling the loop per learner by a factory, cannot be cached on disk and costs a
 compile in every process.)
@@ -35,7 +36,7 @@ from numba import njit, types
 
 from motorlearn.control.pd import pd_torque_entry
 from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, STEP_DT, STEP_SIZE, CompiledLearner
-from motorlearn.simulation.plant import hand_measurements_entry, plant_step_entry
+from motorlearn.simulation.plant import ARM_KERNELS, hand_measurements_entry, plant_step_entry
 
 __all__ = [
     "BAD_TORQUE",
@@ -74,9 +75,10 @@ def movement_steps(i0, ff_kernel, learn_kernel, lstate, plant_kernels, use_model
     ``ff_kernel`` = (feedforward,), ``learn_kernel`` = (learn,) (1-tuples: numba types a
     1-tuple of a function with an explicit signature as a first-class function, whose
     compiled code is cached) and ``lstate`` the learner's state; ``plant_kernels`` =
-    ((plant step,), (hand measurements,), (eq. 3.6,)) as first-class functions (1-tuples, as
-    above; a tuple of three functions would be typed by their identities, which numba cannot
-    keep in its cache index) (:data:`PLANT_KERNELS`); ``use_model``
+    ((plant step,), (hand measurements,), (eq. 3.6,), the arm's entry points) as first-class
+    functions (1-tuples, as above; a tuple of three functions would be typed by their
+    identities, which numba cannot keep in its cache index) (:data:`PLANT_KERNELS`); the loop
+    hands the arm's entry points on to the plant's; ``use_model``
     False runs PD alone. ``state`` (4,), ``meas`` (8,) and ``tau_hold`` (2,) are the plant's
     state, hand measurements and held torque, advanced in place; ``env_*`` are stacked per
     schedule entry, ``env_at`` (n,) the entry active at each step. ``steps`` (2, STEP_SIZE)
@@ -91,10 +93,11 @@ def movement_steps(i0, ff_kernel, learn_kernel, lstate, plant_kernels, use_model
     plant_step = plant_kernels[0][0]
     hand_measurements = plant_kernels[1][0]
     pd_torque = plant_kernels[2][0]
+    arm = plant_kernels[3]
     for i in range(i0, n):
         e = env_at[i]
         if i > 0 and e != env_at[i - 1]:
-            hand_measurements(state, tau_hold[0], tau_hold[1], par, env_M[e], env_B[e],
+            hand_measurements(arm, state, tau_hold[0], tau_hold[1], par, env_M[e], env_B[e],
                               env_K[e], env_rest[e], meas)  # fmt: skip
         for j in range(2):
             rq[i, j] = state[j]
@@ -146,7 +149,7 @@ def movement_steps(i0, ff_kernel, learn_kernel, lstate, plant_kernels, use_model
             return i, BAD_TORQUE
         v0 = meas[2]
         v1 = meas[3]
-        plant_step(state, tau, dt, par, env_M[e], env_B[e], env_K[e], env_rest[e], method_id,
+        plant_step(arm, state, tau, dt, par, env_M[e], env_B[e], env_K[e], env_rest[e], method_id,
                    substeps, meas)  # fmt: skip
         ra[i, 0] = (meas[2] - v0) / dt
         ra[i, 1] = (meas[3] - v1) / dt
@@ -187,8 +190,9 @@ def _no_growth() -> tuple:
 NULL_LEARNER = CompiledLearner(_null_feedforward, _null_learn, (np.zeros(0),), _no_growth)
 """The kernels passed for PD alone (``use_model`` False: they are not called)."""
 
-PLANT_KERNELS = ((plant_step_entry,), (hand_measurements_entry,), (pd_torque_entry,))
+PLANT_KERNELS = ((plant_step_entry,), (hand_measurements_entry,), (pd_torque_entry,), ARM_KERNELS)
 """The plant step, the hand measurements and eq. 3.6, passed to the loop as first-class
-functions (their explicitly typed entry points)."""
+functions (their explicitly typed entry points), and the arm's entry points, which the loop
+hands on to the plant's."""
 
 assert STEP_SIZE == 15

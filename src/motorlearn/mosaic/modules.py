@@ -38,9 +38,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
-from motorlearn.arm.two_link import arm_fk, arm_jacobian, arm_jacobian_dot
+from motorlearn.arm.two_link import ARM_KERNELS, ARM_KERNELS_TYPE
 
 N_FEATURES = 17
 """Columns of the regressor Φ (2, 17): arm (3), M (4), B (4), K (4), offset (2)."""
@@ -58,11 +58,20 @@ FEATURE_NAMES: tuple[str, ...] = (
 
 
 @njit(cache=True)
-def dynamic_features(par, q1, q2, qd1, qd2, qdd1, qdd2, out):
+def dynamic_features(arm, par, q1, q2, qd1, qd2, qdd1, qdd2, out):
     """Regressor Φ (2, 17) of arm + linear environment at one joint state (see module doc).
 
-    ``par`` is the arm's (10,) parameter array (only the kinematic entries are read).
+    ``arm`` is the arm's entry points (:data:`motorlearn.arm.two_link.ARM_KERNELS`, first-class
+    functions); ``par`` is the arm's (10,) parameter array (only the kinematic entries are
+    read).
     """
+    features_at(arm[0][0](par, q1, q2, qd1, qd2), q2, qd1, qd2, qdd1, qdd2, out)
+
+
+@njit(cache=True)
+def features_at(t, q2, qd1, qd2, qdd1, qdd2, out):
+    """:func:`dynamic_features` from the arm's terms ``t`` at (θ, θ̇) (the tuple of
+    :func:`motorlearn.arm.two_link.arm_terms_entry`): Φ at several θ̈ from one evaluation."""
     c2 = math.cos(q2)
     s2 = math.sin(q2)
     # arm: tau = Y a, Y (2, 3)
@@ -72,9 +81,8 @@ def dynamic_features(par, q1, q2, qd1, qd2, qdd1, qdd2, out):
     out[1, 0] = 0.0
     out[1, 1] = c2 * qdd1 + s2 * qd1 * qd1
     out[1, 2] = qdd1 + qdd2
-    px, py = arm_fk(par, q1, q2)
-    j11, j12, j21, j22 = arm_jacobian(par, q1, q2)
-    d11, d12, d21, d22 = arm_jacobian_dot(par, q1, q2, qd1, qd2)
+    px, py, j11, j12, j21, j22, d11, d12, d21, d22 = t[0], t[1], t[2], t[3], t[4], t[5], t[6], \
+        t[7], t[8], t[9]
     vx = j11 * qd1 + j12 * qd2
     vy = j21 * qd1 + j22 * qd2
     ax = j11 * qdd1 + j12 * qdd2 + d11 * qd1 + d12 * qd2
@@ -99,7 +107,7 @@ def dynamic_features(par, q1, q2, qd1, qd2, qdd1, qdd2, out):
 
 
 @njit(cache=True)
-def desired_features(par, elbow_sign, x, out) -> bool:
+def desired_features(arm, par, elbow_sign, x, out) -> bool:
     """Φ on the desired joint trajectory from the model input x = (p_d, v_d, a_d, F) (8,):
     analytical IK, θ̇_d = J⁻¹ v_d, θ̈_d = J⁻¹ (a_d − J̇ θ̇_d). Returns False (and Φ = 0) if p_d
     is unreachable or singular."""
@@ -113,24 +121,26 @@ def desired_features(par, elbow_sign, x, out) -> bool:
         return False
     q2 = elbow_sign * math.acos(c2)
     q1 = math.atan2(dy, dx) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
-    j11, j12, j21, j22 = arm_jacobian(par, q1, q2)
+    t = arm[0][0](par, q1, q2, 0.0, 0.0)
+    j11, j12, j21, j22 = t[2], t[3], t[4], t[5]
     det = j11 * j22 - j12 * j21
     if abs(det) < 1e-9:
         out[:, :] = 0.0
         return False
     w1 = (j22 * x[2] - j12 * x[3]) / det
     w2 = (-j21 * x[2] + j11 * x[3]) / det
-    d11, d12, d21, d22 = arm_jacobian_dot(par, q1, q2, w1, w2)
+    t = arm[0][0](par, q1, q2, w1, w2)
+    d11, d12, d21, d22 = t[6], t[7], t[8], t[9]
     r1 = x[4] - d11 * w1 - d12 * w2
     r2 = x[5] - d21 * w1 - d22 * w2
     a1 = (j22 * r1 - j12 * r2) / det
     a2 = (-j21 * r1 + j11 * r2) / det
-    dynamic_features(par, q1, q2, w1, w2, a1, a2, out)
+    features_at(t, q2, w1, w2, a1, a2, out)
     return True
 
 
 @njit(cache=True)
-def forward_errors(par, q_prev, qd_prev, q, qd, tau, dt, theta_f, sq_err, phi_act):
+def forward_errors(arm, par, q_prev, qd_prev, q, qd, tau, dt, theta_f, sq_err, phi_act):
     """Forward-model prediction errors of all modules for the interval [t-1, t).
 
     Writes sq_err (N,) = |e_i|² with e_i = J (θ̈ − θ̈̂_i) the hand-acceleration error [m/s²] of
@@ -148,15 +158,16 @@ def forward_errors(par, q_prev, qd_prev, q, qd, tau, dt, theta_f, sq_err, phi_ac
     phi0 = np.empty((2, n_par))
     phi1 = np.empty((2, n_par))
     phi2 = np.empty((2, n_par))
-    dynamic_features(par, qm1, qm2, wm1, wm2, 0.0, 0.0, phi0)
-    dynamic_features(par, qm1, qm2, wm1, wm2, 1.0, 0.0, phi1)
-    dynamic_features(par, qm1, qm2, wm1, wm2, 0.0, 1.0, phi2)
+    t = arm[0][0](par, qm1, qm2, wm1, wm2)
+    features_at(t, qm2, wm1, wm2, 0.0, 0.0, phi0)
+    features_at(t, qm2, wm1, wm2, 1.0, 0.0, phi1)
+    features_at(t, qm2, wm1, wm2, 0.0, 1.0, phi2)
     for r in range(2):
         for k in range(n_par):
             phi1[r, k] -= phi0[r, k]
             phi2[r, k] -= phi0[r, k]
             phi_act[r, k] = phi0[r, k] + acc1 * phi1[r, k] + acc2 * phi2[r, k]
-    j11, j12, j21, j22 = arm_jacobian(par, qm1, qm2)
+    j11, j12, j21, j22 = t[2], t[3], t[4], t[5]
     for i in range(n_mod):
         # equation error eps = Φ_act w − τ, inertia I = [Φ1 w, Φ2 w]
         e0 = -tau[0]
@@ -259,6 +270,60 @@ def weighted_rls_update(theta, cov, phi, y, weight, forgetting, max_trace):
             v = cov[a, b] - (kg[a, 0] * g[b, 0] + kg[a, 1] * g[b, 1])
             cov[a, b] = v
             cov[b, a] = v
+
+
+_f8 = types.float64
+_f8_1 = types.float64[::1]
+_f8_2 = types.float64[:, ::1]
+FORWARD_ERRORS_SIGNATURE = types.none(ARM_KERNELS_TYPE, _f8_1, _f8_1, _f8_1, _f8_1, _f8_1, _f8_1,
+                                      _f8, _f8_2, _f8_1, _f8_2)  # fmt: skip
+DESIRED_FEATURES_SIGNATURE = types.boolean(ARM_KERNELS_TYPE, _f8_1, types.int64, _f8_1, _f8_2)
+MODULE_OUTPUTS_SIGNATURE = types.none(_f8_2, _f8_2, _f8_2)
+WEIGHTED_RLS_SIGNATURE = types.none(_f8_1, _f8_2, _f8_2, _f8_1, _f8, _f8, _f8)
+
+
+@njit(FORWARD_ERRORS_SIGNATURE, cache=True)
+def forward_errors_entry(arm, par, q_prev, qd_prev, q, qd, tau, dt, theta_f, sq_err, phi_act):
+    """:func:`forward_errors` with an explicit signature (C-contiguous float64 arrays): the
+    entry point other files' kernels call, as a first-class function, so that the modules'
+    arithmetic stays in this file's numba cache, which numba invalidates when this file
+    changes (a kernel calling it directly would keep a stale copy; see
+    :mod:`motorlearn.loop.kernel`)."""
+    forward_errors(arm, par, q_prev, qd_prev, q, qd, tau, dt, theta_f, sq_err, phi_act)
+
+
+@njit(DESIRED_FEATURES_SIGNATURE, cache=True)
+def desired_features_entry(arm, par, elbow_sign, x, out):
+    """:func:`desired_features` with an explicit signature (see :func:`forward_errors_entry`)."""
+    return desired_features(arm, par, elbow_sign, x, out)
+
+
+@njit(MODULE_OUTPUTS_SIGNATURE, cache=True)
+def module_outputs_entry(theta, phi, out):
+    """:func:`module_outputs` with an explicit signature (see :func:`forward_errors_entry`)."""
+    module_outputs(theta, phi, out)
+
+
+@njit(WEIGHTED_RLS_SIGNATURE, cache=True)
+def weighted_rls_update_entry(theta, cov, phi, y, weight, forgetting, max_trace):
+    """:func:`weighted_rls_update` with an explicit signature (see
+    :func:`forward_errors_entry`)."""
+    weighted_rls_update(theta, cov, phi, y, weight, forgetting, max_trace)
+
+
+MODULE_KERNELS = ((forward_errors_entry,), (desired_features_entry,), (module_outputs_entry,),
+                  (weighted_rls_update_entry,), ARM_KERNELS)  # fmt: skip
+"""The modules' entry points and the arm's, passed to MOSAIC's kernels as first-class functions
+(1-tuples; see :mod:`motorlearn.loop.kernel`): forward errors, desired features, module
+outputs, weighted RLS, then :data:`~motorlearn.arm.two_link.ARM_KERNELS`."""
+
+MODULE_KERNELS_TYPE = types.Tuple((
+    *(types.UniTuple(types.FunctionType(sig), 1)
+      for sig in (FORWARD_ERRORS_SIGNATURE, DESIRED_FEATURES_SIGNATURE, MODULE_OUTPUTS_SIGNATURE,
+                  WEIGHTED_RLS_SIGNATURE)),
+    ARM_KERNELS_TYPE,
+))  # fmt: skip
+"""numba's type of :data:`MODULE_KERNELS`, for explicit signatures that take it."""
 
 
 def arm_base_parameters(par: np.ndarray) -> np.ndarray:

@@ -55,26 +55,29 @@ from numba import njit, types
 from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, CompiledLearner, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.mosaic.modules import (
+    MODULE_KERNELS,
+    MODULE_KERNELS_TYPE,
     N_FEATURES,
     LinearModules,
     arm_base_parameters,
-    desired_features,
-    forward_errors,
-    module_outputs,
-    weighted_rls_update,
 )
 
 
 @njit(cache=True)
 def mosaic_feedforward(
-    par, elbow_sign, x, q, qd, tau_prev, dt, has_prev, q_prev, qd_prev,
+    mk, par, elbow_sign, x, q, qd, tau_prev, dt, has_prev, q_prev, qd_prev,
     theta_f, theta_i, use_hmm, log_transmat, kappa, sigma2,
     lam, sq_err, phi_act, phi_d, u, tau_out,
 ):  # fmt: skip
     """One MOSAIC step: forward errors, prior, responsibilities λ (in place), module commands
     u (N, 2) and the blended command tau_out (2,). Returns True when a transition was observed
-    (has_prev) and sq_err / phi_act are valid."""
+    (has_prev) and sq_err / phi_act are valid. ``mk`` is the modules' entry points
+    (:data:`~motorlearn.mosaic.modules.MODULE_KERNELS`, first-class functions)."""
     n = theta_f.shape[0]
+    forward_errors = mk[0][0]
+    desired_features = mk[1][0]
+    module_outputs = mk[2][0]
+    arm = mk[4]
     log_prior = np.empty(n)
     if use_hmm:
         # predicted state distribution: Σ_j α_{t-1}(j) a_ji   (lam holds α_{t-1})
@@ -95,7 +98,7 @@ def mosaic_feedforward(
             log_prior[i] = math.log(pi) if pi > 0 else -np.inf
     observed = False
     if has_prev:
-        forward_errors(par, q_prev, qd_prev, q, qd, tau_prev, dt, theta_f, sq_err, phi_act)
+        forward_errors(arm, par, q_prev, qd_prev, q, qd, tau_prev, dt, theta_f, sq_err, phi_act)
         observed = True
         for i in range(n):
             log_prior[i] -= 0.5 * sq_err[i] / sigma2
@@ -113,7 +116,7 @@ def mosaic_feedforward(
             s += lam[i]
         for i in range(n):
             lam[i] /= s
-    desired_features(par, elbow_sign, x, phi_d)
+    desired_features(arm, par, elbow_sign, x, phi_d)
     module_outputs(theta_i, phi_d, u)
     tau_out[0] = 0.0
     tau_out[1] = 0.0
@@ -125,18 +128,20 @@ def mosaic_feedforward(
 
 @njit(cache=True)
 def mosaic_learn(
-    par, elbow_sign, x, target, lam, fwd_pending, phi_act, tau_act,
+    mk, par, elbow_sign, x, target, lam, fwd_pending, phi_act, tau_act,
     theta_f, cov_f, theta_i, cov_i, forget_f, forget_i, max_trace, phi_d,
 ):  # fmt: skip
     """Responsibility-weighted learning of every module: forward models on the pending
     transition (Φ_act, τ) if ``fwd_pending``, inverse models towards the FEL target (eq. 2.5)
-    on the desired features of ``x``."""
+    on the desired features of ``x``; ``mk`` as in :func:`mosaic_feedforward`."""
     n = theta_f.shape[0]
+    desired_features = mk[1][0]
+    weighted_rls_update = mk[3][0]
     if fwd_pending:
         for i in range(n):
             weighted_rls_update(theta_f[i], cov_f[i], phi_act, tau_act, lam[i], forget_f,
                                 max_trace)
-    if desired_features(par, elbow_sign, x, phi_d):
+    if desired_features(mk[4], par, elbow_sign, x, phi_d):
         for i in range(n):
             weighted_rls_update(theta_i[i], cov_i[i], phi_d, target, lam[i], forget_i,
                                 max_trace)
@@ -148,7 +153,8 @@ def mosaic_learn(
 # module commands (N, 2), τ̂_FF (2,), q_prev (2,), q̇_prev (2,), τ_act (2,), Φ scratch, the
 # float parameters (F_*), the integer flags and counters (I_*), the lifetime responsibility
 # mass (N,), the window's weighted errors (N,), HMM-MOSAIC's errors since the last learn
-# (em_window, N) and its Baum-Welch window (em_window, N) (0 rows for soft-max MOSAIC)
+# (em_window, N) and its Baum-Welch window (em_window, N) (0 rows for soft-max MOSAIC), and the
+# modules' entry points (MODULE_KERNELS, first-class functions)
 F_KAPPA, F_SIGMA2, F_SIGMA_RATE, F_SIGMA_MIN2, F_FORGET_F, F_FORGET_I, F_MAX_TRACE = range(7)
 N_F = 7
 (I_ELBOW, I_USE_HMM, I_SIGMA_ONLINE, I_HAS_PREV, I_FWD_PENDING, I_FWD_VALID, I_REVIVE_WINDOW,
@@ -160,7 +166,7 @@ _f8_2 = types.float64[:, ::1]
 _f8_3 = types.float64[:, :, ::1]
 MOSAIC_STATE = types.Tuple((_f8_1, _f8_2, _f8_3, _f8_2, _f8_3, _f8_2, _f8_1, _f8_1, _f8_2, _f8_2,
                             _f8_2, _f8_1, _f8_1, _f8_1, _f8_1, _f8_2, _f8_1, types.int64[::1],
-                            _f8_1, _f8_1, _f8_2, _f8_2))  # fmt: skip
+                            _f8_1, _f8_1, _f8_2, _f8_2, MODULE_KERNELS_TYPE))  # fmt: skip
 
 
 @njit(types.none(MOSAIC_STATE, _f8_1, _f8_1, _f8_1), cache=True)
@@ -170,9 +176,9 @@ def mosaic_step_feedforward(state, step, out, diag):
     responsibilities, the transition to learn from; HMM-MOSAIC also keeps the errors for
     Baum-Welch."""
     (par, theta_f, _cov_f, theta_i, _cov_i, log_transmat, lam, sq_err, phi_act, phi_d, u, tau,
-     q_prev, qd_prev, tau_act, _phi_tmp, fpar, ipar, _mass, _werr, recent, _buffer) = state
+     q_prev, qd_prev, tau_act, _phi_tmp, fpar, ipar, _mass, _werr, recent, _buffer, mk) = state
     observed = mosaic_feedforward(
-        par, ipar[I_ELBOW], step[0:8], step[8:10], step[10:12], step[12:14], step[14],
+        mk, par, ipar[I_ELBOW], step[0:8], step[8:10], step[10:12], step[12:14], step[14],
         ipar[I_HAS_PREV] != 0, q_prev, qd_prev, theta_f, theta_i, ipar[I_USE_HMM] != 0,
         log_transmat, fpar[F_KAPPA], fpar[F_SIGMA2], lam, sq_err, phi_act, phi_d, u, tau,
     )  # fmt: skip
@@ -221,7 +227,8 @@ def mosaic_step_learn(state, step, target):
     responsibility. Returns LEARN_GROW, with nothing changed, when a part must run in Python
     first (:func:`mosaic_needs_python`), else LEARN_OK."""
     (par, theta_f, cov_f, theta_i, cov_i, _log_transmat, lam, sq_err, phi_act, _phi_d, _u,
-     _tau, _q_prev, _qd_prev, tau_act, phi_tmp, fpar, ipar, mass, werr, recent, buffer) = state
+     _tau, _q_prev, _qd_prev, tau_act, phi_tmp, fpar, ipar, mass, werr, recent, buffer,
+     mk) = state
     pending = ipar[I_FWD_PENDING] != 0 and ipar[I_FWD_VALID] != 0
     if ipar[I_PREPARED] == 0:
         if mosaic_needs_python(ipar):
@@ -243,7 +250,7 @@ def mosaic_step_learn(state, step, target):
                 fpar[F_SIGMA2] = fpar[F_SIGMA_MIN2] if fpar[F_SIGMA_MIN2] > s2 else s2
     ipar[I_PREPARED] = 0
     mosaic_learn(
-        par, ipar[I_ELBOW], step[0:8], target, lam, pending, phi_act, tau_act, theta_f, cov_f,
+        mk, par, ipar[I_ELBOW], step[0:8], target, lam, pending, phi_act, tau_act, theta_f, cov_f,
         theta_i, cov_i, fpar[F_FORGET_F], fpar[F_FORGET_I], fpar[F_MAX_TRACE], phi_tmp,
     )  # fmt: skip
     ipar[I_FWD_PENDING] = 0
@@ -430,7 +437,7 @@ class SoftmaxMOSAIC(InverseModelBase):
                 self.responsibilities, self.sq_err, self._phi_act, self._phi_d,
                 self.module_commands, self._tau, self._q_prev, self._qd_prev, self._tau_act,
                 self._phi_tmp, self._fpar, self._ipar, self._mass, self._werr, self._recent,
-                self._buffer)
+                self._buffer, MODULE_KERNELS)
 
     def compiled_learner(self) -> CompiledLearner:
         """This model's kernels for the control loop's compiled path
