@@ -20,7 +20,7 @@ import pytest
 from motorlearn.cli import main
 from motorlearn.experiments.config import config_from_dict, load_config
 from motorlearn.sweep import build_spec, dask_client, expand, run_sweep
-from motorlearn.sweep.jobs import execute
+from motorlearn.sweep.jobs import ReproduceKind, execute
 from motorlearn.sweep.spec import parse_seeds, parse_set, parse_values
 from motorlearn.sweep.stats import bootstrap_ci, wilson_interval
 from motorlearn.sweep.table import flatten
@@ -197,8 +197,12 @@ def test_an_interrupted_sweep_resumed_gives_the_same_table(cluster, reference, t
     assert all(r["wall_s"] == kept[r["config_hash"]] for r in rows if r["config_hash"] in kept)
 
 
-def test_a_failing_job_is_recorded_as_failed_and_the_sweep_goes_on(cluster, tmp_path, capsys):
-    # B_c = 10^4 N·s/m drives the arm under PD alone out of the finite numbers
+def test_a_failing_job_is_recorded_as_failed_and_the_sweep_goes_on(cluster, tmp_path, capsys,
+                                                                   monkeypatch):
+    # B_c = 10^4 N·s/m drives the arm under PD alone out of the finite numbers; the sweep
+    # refuses it as infeasible before running (the next tests), so the check is switched off
+    # here to reach the workers with a job that raises
+    monkeypatch.setattr(ReproduceKind, "check", lambda self, config, force=False: None)
     code = main(["sweep", "--config", str(TINY), "--seeds", "0:2", "--set",
                  "force_field.B_c=40.0,1e4", "--out", str(tmp_path), "--scheduler", cluster,
                  "--quiet"])
@@ -213,6 +217,69 @@ def test_a_failing_job_is_recorded_as_failed_and_the_sweep_goes_on(cluster, tmp_
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert [p["n_failed"] for p in summary["points"]] == [0, 2]
     assert "Failed jobs" in (tmp_path / "summary.md").read_text()
+
+
+def _reproduce_refusal(tmp_path: Path, capsys, B_c: float) -> str:
+    """What ``motorlearn reproduce`` prints when it refuses the tiny configuration with B_c."""
+    cfg = tmp_path / f"B_c_{B_c:g}.toml"
+    cfg.write_text(TINY.read_text().replace("[force_field]\n", f"[force_field]\nB_c = {B_c!r}\n"))
+    capsys.readouterr()
+    assert main(["reproduce", "--config", str(cfg), "--out", str(tmp_path / "rep")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("motorlearn reproduce: error: force_field.B_c") and err.count("\n") == 1
+    return err.removeprefix("motorlearn reproduce: error: ").strip()
+
+
+def test_an_infeasible_point_is_refused_unrun_and_the_others_run(cluster, tmp_path, capsys):
+    # B_c = 10^4 N·s/m: the sampled PD loop is unstable, motorlearn reproduce refuses it
+    reason = _reproduce_refusal(tmp_path, capsys, 1e4)
+    out = tmp_path / "sweep"
+    spec = build_spec(TINY, seeds="0:2", sets=["force_field.B_c=40.0,1e4"])
+    ran = []
+    run = run_sweep(spec, out, scheduler=cluster, progress=False, figures=False,
+                    on_row=lambda job, row, client: ran.append(job.label()))
+    assert sorted(ran) == ["force_field.B_c=40.0, seed=0", "force_field.B_c=40.0, seed=1"]
+    assert (run.n_jobs, run.n_run, run.n_ok, run.n_failed, run.n_refused) == (4, 2, 2, 0, 2)
+    rows = _table(out)
+    assert [(r["force_field.B_c"], r["seed"], r["status"]) for r in rows] == [
+        (40.0, 0, "ok"), (40.0, 1, "ok"), (1e4, 0, "refused"), (1e4, 1, "refused")]
+    for r in rows[2:]:
+        assert r["error"] == reason  # the very line reproduce prints
+        assert r["worker"] == "" and math.isnan(r["wall_s"]) and r["table3.object1.pd_im"] is None
+        assert r["config_hash"] == next(j.config_hash for j in expand(spec)
+                                        if j.seed == r["seed"] and dict(j.point)["force_field.B_c"] == 1e4)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["meta"]["n_refused"] == 2 and summary["meta"]["n_failed"] == 0
+    assert [(p["n_ok"], p["n_failed"], p["n_refused"]) for p in summary["points"]] == [
+        (2, 0, 0), (0, 0, 2)]
+    md = (out / "summary.md").read_text()
+    assert "## Refused grid points" in md and reason in md and "Failed jobs" not in md
+
+    # --resume re-checks the refused jobs: still refused, with the same reason; nothing runs
+    # (no cluster is started: no job is left to run); the command exits 1
+    capsys.readouterr()
+    code = main(["sweep", "--config", str(TINY), "--seeds", "0:2", "--set",
+                 "force_field.B_c=40.0,1e4", "--out", str(out), "--resume"])
+    assert code == 1
+    printed = capsys.readouterr()
+    assert "(2 already done, 0 run): 2 ok, 0 failed, 2 refused" in printed.out
+    assert printed.err.count("refused (not run): force_field.B_c=10000.0, seed=") == 2
+    assert _stable(_table(out)) == _stable(rows)
+
+
+def test_a_sweep_whose_every_job_is_infeasible_exits_2_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine\n")
+    # no --scheduler: a cluster would be started only if a job were left to run
+    code = main(["sweep", "--config", str(TINY), "--seeds", "0:2", "--set",
+                 "force_field.B_c=3e3,1e4", "--out", str(out)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "every job of the sweep is infeasible" in err
+    assert "force_field.B_c=3000.0, seed=0: force_field.B_c: the PD loop diverges" in err
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    assert (out / "notes.txt").read_text() == "mine\n"
 
 
 @pytest.mark.parametrize(("argv", "named"), [

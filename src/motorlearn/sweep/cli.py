@@ -53,13 +53,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in --out: skip jobs with an ok row of the same "
                         "config hash and code version")
+    p.add_argument("--force", action="store_true",
+                   help="run grid points whose estimated run time or counts exceed the limits "
+                        "(as reproduce --force); unstable or too large points are refused "
+                        "whatever")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def run_from_cli(args: Any) -> int:
-    """Entry point of ``motorlearn sweep``: 0 when every job succeeded, 1 when some failed,
-    130 when interrupted (the finished rows are kept). A refused sweep raises ConfigError
-    (exit 2 through the command line's error path, nothing run)."""
+    """Entry point of ``motorlearn sweep``: 0 when every job succeeded, 1 when some failed or
+    were refused as infeasible (not run), 130 when interrupted (the finished rows are kept).
+    A refused sweep (a bad key or value, or every job infeasible) raises ConfigError (exit 2
+    through the command line's error path, nothing run or written)."""
     from motorlearn.sweep.run import run_sweep
     from motorlearn.sweep.spec import build_spec
 
@@ -72,14 +77,17 @@ def run_from_cli(args: Any) -> int:
         spec = build_spec(args.config, seeds=args.seeds, sets=args.sets, job=args.job,
                           metrics=args.metrics)
         result = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, progress=not args.quiet)
+                           resume=args.resume, progress=not args.quiet,
+                           force=bool(getattr(args, "force", False)))
     except KeyboardInterrupt:
         print(f"motorlearn sweep: interrupted; the finished jobs are in {args.out}/results.parquet"
               f" (continue with --resume)", file=sys.stderr)
         return 130
     if not args.quiet:
         print(f"motorlearn sweep: {result.n_jobs} jobs ({result.n_skipped} already done, "
-              f"{result.n_run} run): {result.n_ok} ok, {result.n_failed} failed; wrote "
+              f"{result.n_run} run): {result.n_ok} ok, {result.n_failed} failed"
+              + (f", {result.n_refused} refused as infeasible" if result.n_refused else "")
+              + f"; wrote "
               f"{args.out}/results.parquet, summary.md, summary.json"
               + (f" and {len(result.figures)} figure(s)" if result.figures else ""))
-    return 0 if result.n_failed == 0 else 1
+    return 0 if result.n_failed == 0 and result.n_refused == 0 else 1

@@ -66,6 +66,11 @@ class JobKind(Protocol):
         """Run one configuration; its results as JSON types."""
         ...
 
+    def check(self, config: Any, *, force: bool = False) -> None:
+        """Refuse an infeasible configuration as the command would before running it
+        (raises :class:`~motorlearn.errors.InfeasibleConfig`)."""
+        ...
+
 
 class ReproduceKind:
     """``motorlearn reproduce``'s protocol; results = the ``results.json`` document."""
@@ -87,6 +92,11 @@ class ReproduceKind:
 
         cfg = config_from_dict({**raw, "seed": int(seed)})
         return cfg, config_to_dict(cfg)
+
+    def check(self, config: Any, *, force: bool = False) -> None:
+        from motorlearn.experiments.feasibility import check_reproduce
+
+        check_reproduce(config, force=force)
 
     def run(self, config: Any) -> dict[str, Any]:
         from motorlearn.experiments.reproduce import reproduction_results
@@ -146,6 +156,11 @@ class CompareKind:
             for f in dataclasses.fields(cfg) if f.name not in ("source", "processes")}
         return cfg, canonical
 
+    def check(self, config: Any, *, force: bool = False) -> None:
+        from motorlearn.experiments.feasibility import check_compare
+
+        check_compare(config, force=force)
+
     def run(self, config: Any) -> dict[str, Any]:
         from motorlearn.experiments import compare
 
@@ -177,7 +192,8 @@ class JobOutcome:
     """What a job's task returns: its status, error, timing, worker and results."""
 
     status: str
-    """``ok`` or ``failed``."""
+    """``ok``, ``failed``, or ``refused`` (infeasible: not run, see
+    :func:`motorlearn.sweep.run.run_sweep`)."""
     error: str | None
     wall_s: float
     worker: str

@@ -48,7 +48,9 @@ def summary_markdown(summary: dict[str, Any], headline: list[str]) -> str:
         "# Sweep summary", "",
         f"Job `{meta['job']}`; {meta['n_jobs']} jobs = {meta['n_points']} grid point(s) × "
         f"{len(meta['seeds'])} seeds ({_seeds_text(meta['seeds'])}); "
-        f"{meta['n_ok']} ok, {meta['n_failed']} failed. Code {', '.join(meta['code_versions'])}. "
+        f"{meta['n_ok']} ok, {meta['n_failed']} failed"
+        + (f", {meta['n_refused']} refused (not run)" if meta.get("n_refused") else "")
+        + f". Code {', '.join(meta['code_versions'])}. "
         f"Base configuration: {meta['source']}.", "",
     ]
     if meta["grid"]:
@@ -90,6 +92,15 @@ def summary_markdown(summary: dict[str, Any], headline: list[str]) -> str:
             extra = f" (+{d['n_nonfinite']} non-finite)" if d["n_nonfinite"] else ""
             lines.append(f"| {_label(p['point'])} | {d['n']}{extra} | {_g(d['mean'])} | "
                          f"{_g(d['median'])} | [{_g(lo)}, {_g(hi)}] | {_g(d['min'])} | {_g(d['max'])} |")
+        lines.append("")
+    refused = [p for p in points if p.get("n_refused")]
+    if refused:
+        lines += ["## Refused grid points (not run)", "",
+                  "Their configuration is valid but infeasible: `motorlearn reproduce` (or "
+                  "`compare`) would refuse it with the same message.", ""]
+        for p in refused:
+            lines.append(f"- {_label(p['point'])}: {p['n_refused']} seed(s) refused: "
+                         + "; ".join(f"`{e}`" for e in p["refusals"]))
         lines.append("")
     failed = [p for p in points if p["n_failed"]]
     if failed:

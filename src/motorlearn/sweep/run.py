@@ -1,5 +1,7 @@
-"""Running a sweep: validate every job, skip what a previous run finished (``resume``), run
-the rest on the Dask cluster, write each row as its job finishes, then the summary.
+"""Running a sweep: validate every job, skip what a previous run finished (``resume``), check
+the feasibility of the rest as ``motorlearn reproduce`` (``compare``) would and record the
+infeasible ones as ``refused`` without running them, run the others on the Dask cluster, write
+each row as its job finishes, then the summary.
 
 Output folder: ``sweep.json`` (the sweep and its jobs), ``results.parquet`` (one row per job,
 :mod:`motorlearn.sweep.table`), ``summary.json``, ``summary.md`` and the figures
@@ -15,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, InfeasibleConfig
 from motorlearn.experiments.files import atomic_write_text
 from motorlearn.parallel import DEFAULT_RETRIES, TaskError, dask_client, run_batches
 from motorlearn.sweep.jobs import JobOutcome, execute
@@ -40,11 +42,13 @@ class SweepRun:
     n_failed: int
     out: Path
     figures: tuple[str, ...]
+    n_refused: int = 0
+    """Jobs whose configuration is infeasible (``refused`` rows, not run)."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"n_jobs": self.n_jobs, "n_skipped": self.n_skipped, "n_run": self.n_run,
-                "n_ok": self.n_ok, "n_failed": self.n_failed, "out": str(self.out),
-                "figures": list(self.figures)}
+                "n_ok": self.n_ok, "n_failed": self.n_failed, "n_refused": self.n_refused,
+                "out": str(self.out), "figures": list(self.figures)}
 
 
 def job_row(job: Job, outcome: JobOutcome) -> dict[str, Any]:
@@ -96,16 +100,46 @@ def _resumable(path: Path, jobs: list[Job], code_version: str) -> dict[int, dict
     return kept
 
 
+def _refusals(spec: SweepSpec, jobs: list[Job], skip: set[int],
+              force: bool) -> dict[int, str]:
+    """By job index, the one-line reason of every job (outside ``skip``) whose configuration
+    the command refuses as infeasible (:class:`InfeasibleConfig`, the message ``motorlearn
+    reproduce`` prints)."""
+    refused = {}
+    for job in jobs:
+        if job.index in skip:
+            continue
+        try:
+            spec.kind.check(job.config, force=force)
+        except InfeasibleConfig as exc:
+            refused[job.index] = " ".join(str(exc).split())
+    return refused
+
+
+def _all_refused(jobs: list[Job], refused: dict[int, str]) -> InfeasibleConfig:
+    first = jobs[min(refused)]
+    others = len(set(refused.values())) - 1
+    return InfeasibleConfig(
+        f"every job of the sweep is infeasible, nothing was run or written: "
+        f"{first.label()}: {refused[first.index]}"
+        + (f" (and {others} other reason(s))" if others else ""))
+
+
 def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, progress: bool = True,
               retries: int = DEFAULT_RETRIES, processes: bool = True, figures: bool = True,
+              force: bool = False,
               on_row: Callable[[Job, dict[str, Any], Any], None] | None = None) -> SweepRun:
     """Run ``spec`` into ``out`` (see the module). Every job is built and validated first
-    (:class:`ConfigError` naming the key, nothing run). With ``resume``, a job is skipped when
-    the table has an ``ok`` row for it with the same config hash and code version; failed jobs
-    and rows of another code version are run again and their rows replaced. ``on_row(job,
-    row, client)`` is called after each row is written. ``figures=False`` writes the summary
-    without figures."""
+    (:class:`ConfigError` naming the key, nothing run). Then each job's feasibility is
+    checked as the command checks it before running (``force`` as its ``--force``): an
+    infeasible job is not run; its row has status ``refused`` and the one-line reason in
+    ``error``. When every job is refused, :class:`InfeasibleConfig` is raised and nothing is
+    written. With ``resume``, a job is skipped when the table has an ``ok`` row for it with
+    the same config hash and code version; failed and refused jobs and rows of another code
+    version are checked and run again and their rows replaced (a job still infeasible is
+    refused again with the same reason). ``on_row(job, row, client)`` is called after each
+    row is written. ``figures=False`` writes the summary without figures."""
     import pyarrow.parquet  # noqa: F401  (before any job: the first row is not kept waiting)
 
     from motorlearn.provenance import code_version
@@ -126,18 +160,30 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
             table.add(i, r)
     done = {i for i, r in table.rows.items()
             if r.get("status") == "ok" and r.get("code_version") == version}
-    pending = [j for j in jobs if j.index not in done]
+    refused = _refusals(spec, jobs, done, force)
+    if len(refused) == len(jobs):
+        raise _all_refused(jobs, refused)
+    for i, reason in refused.items():
+        outcome = JobOutcome("refused", reason, float("nan"), "", version, None)
+        table.add(i, job_row(jobs[i], outcome))
+    pending = [j for j in jobs if j.index not in done and j.index not in refused]
 
     def start() -> Any:
-        """The output folder and its manifest, once the cluster is there (a refused
-        --scheduler leaves --out as it was)."""
+        """The output folder, its manifest and the refused rows, once the cluster is there
+        (a refused --scheduler leaves --out as it was)."""
         from tqdm.auto import tqdm
 
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "sweep.json",
                           json.dumps(_manifest(spec, jobs, version), indent=1) + "\n")
-        return tqdm(total=len(jobs), initial=len(done), desc=f"sweep {spec.job}", unit="job",
-                    disable=not progress)
+        bar = tqdm(total=len(jobs), initial=len(done) + len(refused), desc=f"sweep {spec.job}",
+                   unit="job", disable=not progress)
+        if refused:
+            table.write()
+            for i, reason in refused.items():
+                bar.write(f"sweep: refused (not run): {jobs[i].label()}: {reason}",
+                          file=sys.stderr)
+        return bar
 
     bar = None
     try:
@@ -171,9 +217,10 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
             bar.close()
     rows = [table.rows[i] for i in sorted(table.rows)]
     n_ok = sum(r.get("status") == "ok" for r in rows)
+    n_refused = sum(r.get("status") == "refused" for r in rows)
     names = summarise(out, spec, rows, figures=figures)
-    return SweepRun(len(jobs), len(done), len(pending), n_ok, len(rows) - n_ok, out,
-                    tuple(names))
+    return SweepRun(len(jobs), len(done), len(pending), n_ok, len(rows) - n_ok - n_refused, out,
+                    tuple(names), n_refused)
 
 
 def summarise(out: Path, spec: SweepSpec, rows: list[dict[str, Any]], *,
@@ -182,10 +229,12 @@ def summarise(out: Path, spec: SweepSpec, rows: list[dict[str, Any]], *,
     grid_keys = [a.key for a in spec.grid]
     points = summarise_rows(rows, grid_keys)
     n_ok = sum(r.get("status") == "ok" for r in rows)
+    n_refused = sum(r.get("status") == "refused" for r in rows)
     meta = {
         "job": spec.job, "seeds": list(spec.seeds), "source": spec.source,
         "grid": {a.key: [grid_value_column(v) for v in a.values] for a in spec.grid},
-        "n_jobs": len(rows), "n_points": len(points), "n_ok": n_ok, "n_failed": len(rows) - n_ok,
+        "n_jobs": len(rows), "n_points": len(points), "n_ok": n_ok,
+        "n_failed": len(rows) - n_ok - n_refused, "n_refused": n_refused,
         "code_versions": sorted({str(r.get("code_version")) for r in rows}),
         "table": TABLE,
     }

@@ -81,7 +81,8 @@ def _is_metric(name: str, values: list[Any]) -> bool:
 
 
 def summarise_rows(rows: list[dict[str, Any]], grid_keys: Sequence[str]) -> list[dict[str, Any]]:
-    """Per grid point: its values, the seeds, failures, every metric described over the ok
+    """Per grid point: its values, the seeds, failures and refusals (``refused`` rows: the
+    point's configuration is infeasible, it was not run), every metric described over the ok
     rows (:func:`describe`), and each claim (a ``claims.<name>.ok`` column) as the fraction of
     ok seeds where it holds with its Wilson 95% interval; ``all``: every claim at once."""
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
@@ -90,6 +91,7 @@ def summarise_rows(rows: list[dict[str, Any]], grid_keys: Sequence[str]) -> list
     out = []
     for point, rs in groups.items():
         ok = [r for r in rs if r.get("status") == "ok"]
+        refused = [r for r in rs if r.get("status") == "refused"]
         names = sorted({k for r in ok for k in r})
         metrics, claims = {}, {}
         for name in names:
@@ -114,8 +116,11 @@ def summarise_rows(rows: list[dict[str, Any]], grid_keys: Sequence[str]) -> list
             "point": dict(zip(grid_keys, point, strict=True)),
             "seeds": sorted(r["seed"] for r in rs),
             "n_ok": len(ok),
-            "n_failed": len(rs) - len(ok),
-            "errors": sorted({r.get("error") or "" for r in rs if r.get("status") != "ok"}),
+            "n_failed": len(rs) - len(ok) - len(refused),
+            "n_refused": len(refused),
+            "errors": sorted({r.get("error") or "" for r in rs
+                              if r.get("status") not in ("ok", "refused")}),
+            "refusals": sorted({r.get("error") or "" for r in refused}),
             "wall_s": describe([r.get("wall_s") for r in ok]),
             "metrics": metrics,
             "claims": claims,
