@@ -266,5 +266,19 @@ def test_force_options_are_config_keys_refused_by_name(key, bad):
     from motorlearn.errors import ConfigError
     from motorlearn.experiments.config import config_from_dict
 
-    with pytest.raises(ConfigError, match=f"lwpr.{key}"):
+    with pytest.raises(ConfigError, match=rf"lwpr\.{key}"):
         config_from_dict({"lwpr": {key: bad}})
+
+
+def test_add_threshold_is_a_config_key_passed_to_lwpr():
+    from motorlearn.errors import ConfigError
+    from motorlearn.experiments.config import config_from_dict
+    from motorlearn.learning.lwpr_model import LWPRInverseModel
+
+    cfg = config_from_dict({"lwpr": {"add_threshold": 0.95}})
+    assert LWPRInverseModel.from_config(cfg).lwpr.get_params()["add_threshold"] == 0.95
+    assert LWPRInverseModel.from_config(config_from_dict({})).lwpr.get_params()[
+        "add_threshold"] == 0.5  # the reference's
+    for bad in (0.0, -1.0, "0.9"):
+        with pytest.raises(ConfigError, match=r"lwpr\.add_threshold"):
+            config_from_dict({"lwpr": {"add_threshold": bad}})

@@ -273,6 +273,13 @@ class LWPRConfig:
     """Annealing rate of the forgetting factor (reference default)."""
     w_prune: float = 1.0
     """Pruning threshold (1.0: pruning never fires, as in the reference C code)."""
+    add_threshold: float = 0.5
+    """A PLS projection is added to an RF's local model when its error with the projections it
+    has falls below this fraction of its error with one fewer (reference default 0.5). Within
+    one session the force input is nearly collinear with the desired acceleration, so a local
+    model with few projections splits the object's inertia between the two; more projections
+    (0.95) bring the heavy objects' ∂τ̂/∂F close to the arm's Jᵀ but do not keep object 1
+    (measured on the tuning seeds; see the report's findings)."""
     forget_by_activation: bool = False
     """Discount an RF's statistics by λ^w at activation w instead of λ (this library's option;
     the reference discounts by λ whatever the activation), so that an RF remembers about

@@ -189,6 +189,8 @@ RETENTION_FINDINGS = [
     "| update_cutoff 0.1, λ 0.99 | 2009, 1-3 | 0.016-0.043 | 0.34-0.62 | 10-22 | 1.9-3.3 | 0.92-1.07 | hook 2.7-7.2 mm and trial-2 ratio at 4, fall < 1000 at 1 |",
     "| update_cutoff 0.1, force_sigma_max 2.4 N | 2009, 1-3 | 0.016-0.043 | 0.54-0.58 | 13-35 | 2.5-3.2 | 1.00-1.07 | hook 4.8-7.9 mm and trial-2 ratio at 4, fall < 1000 at 1 |",
     "| update_cutoff 0.1, force_sigma_max 1.2 N | 2009, 1-3 | 0.016-0.043 | 0.19-0.38 | 8.7-20 | 0.78-2.1 | 1.01-1.06 | hook 4.9-12 mm at 4, trial-2 ratio at 2, fall < 1000 at 1; 377-434 RFs |",
+    "| add_threshold 0.95 | 2009, 1-3 | 0.004-0.005 | 0.25-0.48 | 53-109 | 0.14-8.6 | 1.02-1.47 | objects 2-3 not learned at seed 3 (1.8, 2.2 × PD alone), object 3 0.71 × PD alone at 2; hook and trial-2 ratio at 2009 |",
+    "| add_threshold 0.95, update_cutoff 0.1 | 2009, 1-3 | 0.009-0.021 | 0.19-0.26 | 10-22 | 2.0-4.5 | 1.04-1.07 | hook 2.5-5.8 mm and trial-2 ratio at 4 |",
     "",
     "Also measured at seed 2009 and rejected (object 1's ratio; what fails): update_D (9.7; "
     "trial 2), w_gen 0.3 (37; 420 RFs), fel.update_period 20 (26), eq. 3.5 with p and v "
@@ -241,6 +243,17 @@ RETENTION_FINDINGS = [
     "and, like every point there, it buys the ratio with acquisition and with the field: "
     "after the field object 1 is still 0.19-0.38 × PD alone. The knee stays the default, and "
     "eq. 3.5 stays as printed (`force_metric = \"session\"`, no cap).",
+    "8. *More PLS projections per local model* (`lwpr.add_threshold`, the last two rows of the "
+    "front). With 0.95 instead of the reference's 0.5 a local model adds projections more "
+    "readily and the regression separates F from a_d better: at seed 2009 object 2's RFs' "
+    "∂τ̂/∂F on object 1's inputs is −0.69 (shoulder, x; Jᵀ: −0.63, the default −0.58) and "
+    "∂τ̂/∂a_d −0.12 (the arm's I J⁻¹: −0.19, the default −0.28). The attribution route then "
+    "runs into the stability block of (d) above: leaning on F, the heavy objects' force loop "
+    "diverges (objects 2 and 3 at seed 3: 1.8 and 2.2 × PD alone after their sessions). With "
+    "the drift stopped as well (update cutoff 0.1) object 1 after the field is 0.19-0.26 × PD "
+    "alone (the default 0.26-0.47) but object 1 is still lost to object 2's session (seed "
+    "2009: 0.0094 after its own, 0.26 after object 2's), and the field's claims fail at every "
+    "tuning seed. The default stays the reference's 0.5.",
 ]
 
 

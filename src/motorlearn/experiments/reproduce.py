@@ -142,7 +142,8 @@ def choices_made(cfg: Config) -> list[str]:
         "keep their learned metric, which retention needs). Other parameters: "
         f"init_alpha = {lw.init_alpha}, update_D = {lw.update_D}, diag_only = {lw.diag_only}, "
         f"meta = {lw.meta}, penalty = {lw.penalty}, λ: {lw.init_lambda} → {lw.final_lambda} "
-        f"(τ = {lw.tau_lambda}), w_prune = {lw.w_prune}, kernel = {lw.kernel}, update cutoff "
+        f"(τ = {lw.tau_lambda}), w_prune = {lw.w_prune}, kernel = {lw.kernel}, add_threshold = "
+        f"{lw.add_threshold} (a PLS projection is added below it), update cutoff "
         f"{lw.update_cutoff} (the reference's 0.001). The feed-forward torque is 0 where no "
         "RF is trustworthy yet.",
         f"Eq. 3.5's σ² of the force inputs: {force_var}, {force_cap} (`lwpr.force_metric`, "
