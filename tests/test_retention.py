@@ -282,3 +282,13 @@ def test_add_threshold_is_a_config_key_passed_to_lwpr():
     for bad in (0.0, -1.0, "0.9"):
         with pytest.raises(ConfigError, match=r"lwpr\.add_threshold"):
             config_from_dict({"lwpr": {"add_threshold": bad}})
+
+
+def test_the_ablation_without_force_reads_every_lwpr_key_of_the_config():
+    from motorlearn.experiments.config import config_from_dict
+    from motorlearn.learning.lwpr_no_force import LWPRNoForceInverseModel
+
+    cfg = config_from_dict({"lwpr": {"update_cutoff": 0.1, "forget_by_activation": True,
+                                     "add_threshold": 0.9, "force_metric": "narrowest"}})
+    p = LWPRNoForceInverseModel.from_config(cfg).lwpr.get_params()
+    assert (p["update_cutoff"], p["forget_by_activation"], p["add_threshold"]) == (0.1, True, 0.9)

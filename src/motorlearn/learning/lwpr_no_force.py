@@ -51,14 +51,17 @@ class LWPRNoForceInverseModel(LWPRInverseModel):
     @classmethod
     def from_config(cls, config: Any) -> LWPRNoForceInverseModel:
         """The ablated model with the hyper-parameters of a reproduction ``Config``."""
+        import dataclasses
+
+        from motorlearn.lwpr.parameters import PARAMETERS as LWPR_PARAMETERS
+
         lw = config.lwpr
-        return cls(
-            config.normalisation.input_ranges(), config.normalisation.output_ranges(),
-            h=lw.h, variance_floor=lw.variance_floor, w_gen=lw.w_gen, init_alpha=lw.init_alpha,
-            update_D=lw.update_D, diag_only=lw.diag_only, meta=lw.meta, penalty=lw.penalty,
-            init_lambda=lw.init_lambda, final_lambda=lw.final_lambda, tau_lambda=lw.tau_lambda,
-            w_prune=lw.w_prune, kernel=lw.kernel,
-        )
+        # every LWPR hyper-parameter of [lwpr] by name (as the model with the force input);
+        # of the model's own, eq. 3.5's h and floor (the force-metric keys have no input here)
+        lwpr = {f.name: getattr(lw, f.name) for f in dataclasses.fields(lw)
+                if f.name in LWPR_PARAMETERS}
+        return cls(config.normalisation.input_ranges(), config.normalisation.output_ranges(),
+                   h=lw.h, variance_floor=lw.variance_floor, **lwpr)
 
     def normalise_inputs(self, x: np.ndarray) -> np.ndarray:
         """Table 2's normalisation of the six desired-state inputs, (6,) or (N, 6), from 8-wide
