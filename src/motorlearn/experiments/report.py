@@ -211,7 +211,7 @@ RETENTION_FINDINGS = [
     "separate them by F, and the regression that would make separation unnecessary (inertia "
     "carried by F) makes the force loop unstable for the heavy objects.",
     "7. *Eq. 3.5 read per dimension for the force inputs* (`lwpr.force_metric`, "
-    "`lwpr.force_sigma_max`; the last six rows of the front above). Read per session, eq. 3.5 "
+    "`lwpr.force_sigma_max`; rows 7-12 of the front above). Read per session, eq. 3.5 "
     "makes object 2's RFs σ ≈ 2.5-3 N wide in F and object 3's 4.5-5.4 N, against object 1's "
     "0.6 N (seed 2009, PD-alone inputs of each session; object 1's F_x variance sits at the "
     "variance floor). Two readings that keep a heavy session's RFs from being wider in F than "
