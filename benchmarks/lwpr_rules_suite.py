@@ -25,6 +25,7 @@ hetero1      y = sin(2π x) + N(0, (0.02 + 0.3 x²)²) on [-1, 1], 2,000 samples
 cross_out    cross2 with 1% gross outliers (5 of the 500 targets replaced by ±10)
 
 Usage: python benchmarks/lwpr_rules_suite.py [--seeds 3] [--tasks a,b] [--json FILE]
+       [--variants reference,motorlearn,robust,robust5]   (robustT: robust = T)
 """
 
 from __future__ import annotations
@@ -250,6 +251,16 @@ VARIANTS = {
 }
 
 
+def variant(name: str) -> dict[str, Any]:
+    """The constructor arguments of a variant: a name of VARIANTS, or ``robustT`` (this
+    library's rules with robust = T, e.g. robust5)."""
+    if name in VARIANTS:
+        return VARIANTS[name]
+    if name.startswith("robust"):
+        return dict(rules="motorlearn", robust=float(name[len("robust"):]))
+    raise SystemExit(f"--variants: unknown variant {name!r} (one of {sorted(VARIANTS)} or robustT)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=3)
@@ -266,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
         for seed in range(args.seeds):
             task = TASKS[name](np.random.default_rng(seed))
             for v in variants:
-                results[name][v].append(run(task, **VARIANTS[v]))
+                results[name][v].append(run(task, **variant(v)))
         row = [f"{name:10s}"]
         base = np.median([r["nmse"] for r in results[name][variants[0]]])
         for v in variants:

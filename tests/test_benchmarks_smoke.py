@@ -51,3 +51,24 @@ def test_simulation_benchmarks_run(args, headers, tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     for h in headers:
         assert h in proc.stdout, f"{h!r} missing from {args[0]} output:\n{proc.stdout}"
+
+
+def test_reference_comparison_runs_or_says_the_binding_is_missing(tmp_path):
+    """lwpr_vs_reference.py --quick prints its table when the reference C library's binding is
+    built, says so and exits 0 when it is not (it is a baseline, never a dependency)."""
+    out_json = tmp_path / "out.json"
+    proc = subprocess.run(
+        [sys.executable, str(BENCH / "lwpr_vs_reference.py"), "--quick", "--json", str(out_json)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    if "reference binding not found" not in proc.stdout:
+        for h in ("C library µs", "C / this", "cross2 | update()", "smooth8 | predict batch"):
+            assert h in proc.stdout, f"{h!r} missing:\n{proc.stdout}"
+    assert out_json.stat().st_size > 0
+    missing = subprocess.run(
+        [sys.executable, str(BENCH / "lwpr_vs_reference.py"), "--binding", str(tmp_path / "none")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert missing.returncode == 0, missing.stderr[-3000:]
+    assert missing.stdout.startswith("reference binding not found: no folder "), missing.stdout

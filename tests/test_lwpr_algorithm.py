@@ -632,6 +632,38 @@ def test_specialised_kernels_equal_the_generic_ones() -> None:
     assert K.entry_points(2) is K.entry_points(2)
 
 
+@pytest.mark.parametrize(
+    ("n", "n_out", "kw"),
+    [(2, 1, dict(diag_only=False, meta=True)), (3, 2, dict(kernel="bisquare")),
+     (K.SPECIALISED_MAX_N + 1, 1, dict(init_D=1.0))],
+)  # fmt: skip
+def test_one_sample_prediction_is_the_batch_row(n: int, n_out: int, kw: dict) -> None:
+    """predict(x) for one native float64 vector (the compiled one-sample path), the batch
+    predict (specialised for n), the generic batch kernel and the parallel one agree to the
+    last bit, also where no RF is active (NaN) and at other cutoffs."""
+    rng = np.random.default_rng(23)
+    X = rng.uniform(-1, 1, (300, n))
+    Y = np.column_stack([np.sin(3 * X[:, 0]) + o * X.sum(axis=1) for o in range(n_out)])
+    m = LWPR(n, n_out, **{"init_D": 20.0, **kw})
+    m.partial_fit(X, Y)
+    Xq = np.vstack([rng.uniform(-1.2, 1.2, (60, n)), np.full((1, n), 50.0)])
+    for cutoff in (0.001, 0.2, 0.0):
+        batch = m.predict(Xq, cutoff=cutoff)
+        one = np.array([m.predict(Xq[i], cutoff=cutoff) for i in range(Xq.shape[0])])
+        assert np.array_equal(one.reshape(batch.shape), batch, equal_nan=True)
+        assert np.isnan(batch[-1]).all() and np.isfinite(batch[:-1]).any()
+        out = np.empty((3, Xq.shape[0], n_out))
+        for kern in (K.predict_kernel, K.predict_kernel_par):
+            kern(m._fbuf, m._ibuf, m._hp, Xq, cutoff, np.nan, out[0], out[1], out[2], False)
+            assert np.array_equal(out[0], batch.reshape(out[0].shape), equal_nan=True)
+    # the fast path leaves the other forms of input to the checked path: same numbers
+    x = Xq[3]
+    assert np.array_equal(m.predict(x), m.predict(list(x)))
+    assert np.array_equal(m.predict(x), m.predict(x.astype(">f8")))
+    assert np.array_equal(m.predict(x), m.predict(np.repeat(x, 2)[::2]))
+    assert np.array_equal(m.predict(x, fill_value=float("nan")), m.predict(x))
+
+
 _PARITY = """
 import hashlib, json, sys
 import numpy as np

@@ -16,7 +16,7 @@ import functools
 import math
 
 import numpy as np
-from numba import carray, njit, prange, types
+from numba import carray, njit, prange, typeof, types
 from numba.extending import intrinsic, overload
 
 from ._layout import (
@@ -158,6 +158,23 @@ def _borrow_overload(a):
     return None
 
 
+def raw(a):
+    """The data pointer of the C-contiguous array ``a`` (compiled code; in Python ``a``
+    itself), for element access only: ``p[i]`` is ``a[i]`` of the flattened array with no
+    wrap-around of negative indices (numba tests and adjusts every signed array index; the
+    update and prediction kernels index their buffers with computed offsets, and reading
+    them through the pointer made the cross task's update ~20% faster). Valid while ``a``
+    is."""
+    return a
+
+
+@overload(raw, jit_options={"cache": True})
+def _raw_overload(a):
+    if isinstance(a, types.Array) and a.layout == "C":
+        return lambda a: _data_pointer(a)
+    return None
+
+
 @njit(cache=True, inline="always")
 def _borrow_all(a, b, c, d, e, f, g):
     return borrow(a), borrow(b), borrow(c), borrow(d), borrow(e), borrow(f), borrow(g)
@@ -248,41 +265,58 @@ def kernel_dw(q, w, kind):
     return -0.5 * w, 0.25 * w
 
 
+# Indices of the hot loops below are unsigned: numba wraps negative signed indices around
+# (a test and an add per access, which also keeps the loops from being simplified); with
+# np.uint64 indices there is nothing to wrap (cross task: the activation pass 2x faster).
+U = np.uint64
+
+
 @njit(cache=True, inline="always")
 def rf_distance(row, fb, fs, k, xn, nd, diag_only):
     """q = |M (x - c)|² = (x-c)ᵀ D (x-c) of RF k; O(n) with diag_only, O(n²/2) otherwise."""
     n = dim(nd)
+    un = U(n)
+    uk = U(k)
     q = 0.0
-    bc = fb[F_C] + k * fs[F_C]
+    bc = U(fb[F_C]) + uk * U(fs[F_C])
     if diag_only:
-        bg = fb[F_MG] + k * fs[F_MG]
+        bg = U(fb[F_MG]) + uk * U(fs[F_MG])
         for i in range(n):
-            t = row[bg + i] * (xn[i] - row[bc + i])
+            ui = U(i)
+            t = row[bg + ui] * (xn[ui] - row[bc + ui])
             q += t * t
     else:
-        bm = fb[F_M] + k * fs[F_M]
+        bm = U(fb[F_M]) + uk * U(fs[F_M])
         for i in range(n):
+            ui = U(i)
             t = 0.0
             for j in range(i, n):
-                t += row[bm + i * n + j] * (xn[j] - row[bc + j])
+                uj = U(j)
+                t += row[bm + ui * un + uj] * (xn[uj] - row[bc + uj])
             q += t * t
     return q
 
 
 @njit(cache=True)
-def all_distances(row, fb, fs, K, xn, nd, diag_only, q):
-    """q[k] = (x-c_k)ᵀ D_k (x-c_k) of RFs k < K (:func:`rf_distance`, the same arithmetic).
+def active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, q, idx):
+    """The RFs k < K with q_k = (x-c_k)ᵀ D_k (x-c_k) < qlim (:func:`rf_distance`'s arithmetic),
+    in index order: q[j], idx[j] for j < m; returns (m, smallest q_k).
 
-    The activation pass of the prediction as a loop of its own: inlined into the loop body
+    The activation pass of the prediction as a loop of its own (inlined into the loop body
     that also holds the RF's prediction and confidence, the compiler optimised it far less
-    well (8-D, diag_only, ~5,000 RFs: 30 ns per RF there, 9 ns with this loop).
+    well: 8-D, diag_only, ~5,000 RFs: 30 ns per RF there, 9 ns with this loop); the list is
+    built without a branch (every q is written, the count advances only for an active RF),
+    so that the pass over the active RFs after it has no unpredictable branch either.
     """
-    if diag_only:
-        for k in range(K):
-            q[k] = rf_distance(row, fb, fs, k, xn, nd, True)
-    else:
-        for k in range(K):
-            q[k] = rf_distance(row, fb, fs, k, xn, nd, False)
+    m = 0
+    qmin = np.inf
+    for k in range(K):
+        qk = rf_distance(row, fb, fs, k, xn, nd, diag_only)
+        q[m] = qk
+        idx[m] = k
+        m += 1 if qk < qlim else 0
+        qmin = qk if qk < qmin else qmin
+    return m, qmin
 
 
 # --------------------------------------------------------------------------- derivatives
@@ -371,26 +405,32 @@ def rf_predict(row, fb, fs, k, R, xn, nd, ws):
     The newest projection is left out while it has seen ≤ 2·n samples (ref.).
     """
     n = dim(nd)
-    z = _wv(n, W_ZP)
-    bmx = fb[F_MX] + k * fs[F_MX]
+    un = U(n)
+    uk = U(k)
+    z = U(_wv(n, W_ZP))
+    bmx = U(fb[F_MX]) + uk * U(fs[F_MX])
     for i in range(n):
-        ws[z + i] = xn[i] - row[bmx + i]
-    bU = fb[F_U] + k * fs[F_U]
-    bP = fb[F_P] + k * fs[F_P]
-    bb = fb[F_BETA] + k * fs[F_BETA]
-    bs2 = fb[F_SS2] + k * fs[F_SS2]
-    yp = row[fb[F_BETA0] + k * fs[F_BETA0]]
+        ui = U(i)
+        ws[z + ui] = xn[ui] - row[bmx + ui]
+    bU = U(fb[F_U]) + uk * U(fs[F_U])
+    bP = U(fb[F_P]) + uk * U(fs[F_P])
+    bb = U(fb[F_BETA]) + uk * U(fs[F_BETA])
+    bs2 = U(fb[F_SS2]) + uk * U(fs[F_SS2])
+    yp = row[U(fb[F_BETA0]) + uk * U(fs[F_BETA0])]
     sp = 0.0
-    Reff = R if row[fb[F_ND] + k * fs[F_ND] + R - 1] > 2.0 * n else R - 1
+    Reff = R if row[U(fb[F_ND]) + uk * U(fs[F_ND]) + U(R - 1)] > 2.0 * n else R - 1
     for r in range(Reff):
+        ur = U(r)
         s = 0.0
         for i in range(n):
-            s += row[bU + r * n + i] * ws[z + i]
-        yp += row[bb + r] * s
-        sp += s * s / row[bs2 + r]
+            ui = U(i)
+            s += row[bU + ur * un + ui] * ws[z + ui]
+        yp += row[bb + ur] * s
+        sp += s * s / row[bs2 + ur]
         if r < Reff - 1:
             for i in range(n):
-                ws[z + i] -= row[bP + r * n + i] * s
+                ui = U(i)
+                ws[z + ui] -= row[bP + ur * un + ui] * s
     return yp, sp
 
 
@@ -1191,14 +1231,15 @@ def submodel_update_ref(row, irow, hp, xn, yn, nd, act, ws):
     second = -1
     q2 = np.inf
     m = 0
+    aq = raw(act[0])
+    ak = raw(act[1])
     for k in range(K):
         q = rf_distance_ref(row, fb, fs, k, xn, nd, diag_only, ws)
         if not q == q:
             q = np.inf
-        if q < qlim:
-            act[0, m] = q
-            act[1, m] = k
-            m += 1
+        aq[m] = q  # (the list of candidates grows without a branch)
+        ak[m] = k
+        m += 1 if q < qlim else 0
         if q < qbest:
             second = best
             q2 = qbest
@@ -1213,8 +1254,8 @@ def submodel_update_ref(row, irow, hp, xn, yn, nd, act, ws):
     wsum = 0.0
     ftr = fb[F_TRUST]
     for j in range(m):
-        q = act[0, j]
-        k = int(act[1, j])
+        q = aq[j]
+        k = int(ak[j])
         w = kernel_w(q, kind)
         if w > cut:
             d1, d2 = kernel_dw(q, w, kind)
@@ -1279,14 +1320,15 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     second = -1
     q2 = np.inf
     m = 0
+    aq = raw(act[0])
+    ak = raw(act[1])
     for k in range(K):
         q = rf_distance(row, fb, fs, k, xn, nd, diag_only)
         if not q == q:
             q = np.inf
-        if q < qlim:
-            act[0, m] = q
-            act[1, m] = k
-            m += 1
+        aq[m] = q  # (the list of candidates grows without a branch)
+        ak[m] = k
+        m += 1 if q < qlim else 0
         if q < qbest:
             second = best
             q2 = qbest
@@ -1301,8 +1343,8 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     wsum = 0.0
     ftr = fb[F_TRUST]
     for j in range(m):  # in index order, as the reference
-        q = act[0, j]
-        k = int(act[1, j])
+        q = aq[j]
+        k = int(ak[j])
         w = kernel_w(q, kind)
         if w > cut:
             d1, d2 = kernel_dw(q, w, kind)
@@ -1339,8 +1381,8 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     if ratio > 0.0 and hp[HP_UPDATE_D] != 0.0:
         _, _, _, hM, _ = _hp_bases(n, int(hp[HP_N_OUT]))
         for j in range(m - 1, -1, -1):
-            k = int(act[1, j])
-            if not kernel_w(act[0, j], kind) > cut:
+            k = int(ak[j])
+            if not kernel_w(aq[j], kind) > cut:
                 continue  # not updated
             collapsed = False
             for i in range(n):
@@ -1418,7 +1460,8 @@ def _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, nd, n_out):
     for i in range(n):
         xn[i] = x[i] / hp[a_in + i]
     yn = y[o] / hp[a_out + o]
-    pred, _ = submodel_update(fbuf[o], ibuf[o], hp, xn, yn, nd, act, ws)
+    pred, _ = submodel_update(raw(fbuf[o]), raw(ibuf[o]), raw(hp), raw(xn), yn, nd, act,
+                              raw(ws))  # fmt: skip
     out[o] = pred * hp[a_out + o]
 
 
@@ -1499,16 +1542,19 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
     n = dim(nd)
     a_in, a_out, _, _, _ = _hp_bases(n, n_out)
     cap = ibuf[o, I_CAP]
-    row = fbuf[o]
-    irow = ibuf[o]
-    xn, act, ws = _scratch(scr[o], n, cap)
+    row = raw(fbuf[o])
+    irow = raw(ibuf[o])
+    xn_, act, ws_ = _scratch(scr[o], n, cap)
+    xn = raw(xn_)
+    ws = raw(ws_)
+    hpp = raw(hp)
     N = X.shape[0]
     t = progress[o]
     while t < N and irow[I_NRFS] < cap:
         for i in range(n):
             xn[i] = X[t, i] / hp[a_in + i]
         yn = Y[t, o] / hp[a_out + o]
-        pred, _ = submodel_update(row, irow, hp, xn, yn, nd, act, ws)
+        pred, _ = submodel_update(row, irow, hpp, xn, yn, nd, act, ws)
         out[t, o] = pred * hp[a_out + o]
         t += 1
     progress[o] = t
@@ -1558,76 +1604,24 @@ PREDICT_SIGNATURE = types.none(_f8_2, types.int64[:, ::1], _f8_1, _f8_2, types.f
 """Signature of :func:`predict_entry`."""
 
 
-class Specialised:
-    """The update entry points for one input dimension n, n a compile-time constant.
-
-    Same signatures and results as :func:`update_kernel`, :func:`update_kernel_par`,
-    :func:`partial_fit_kernel` and :func:`partial_fit_kernel_par`.
-    """
-
-    def __init__(self, n: int) -> None:
-        nd = (0,) * n  # a closure constant: numba types it as a tuple of length n
-
-        @njit(cache=True)
-        def update(fbuf, ibuf, hp, x, y, out, scr):
-            return _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd)
-
-        @njit(cache=True)
-        def update_par(fbuf, ibuf, hp, x, y, out, scr):
-            return _update_parallel(fbuf, ibuf, hp, x, y, out, scr, nd)
-
-        @njit(cache=True)
-        def partial_fit(fbuf, ibuf, hp, X, Y, out, progress, scr):
-            _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd)
-
-        @njit(cache=True)
-        def partial_fit_par(fbuf, ibuf, hp, X, Y, out, progress, scr):
-            _fit_parallel(fbuf, ibuf, hp, X, Y, out, progress, scr, nd)
-
-        self.n = n
-        self.update = update
-        self.update_par = update_par
-        self.partial_fit = partial_fit
-        self.partial_fit_par = partial_fit_par
-
-
-@functools.cache
-def specialised(n: int) -> Specialised:
-    """The entry points specialised for input dimension n (made once per process)."""
-    return Specialised(n)
-
-
-class Generic:
-    """The update entry points compiled once for every n (the attributes of Specialised)."""
-
-    n = None
-    update = update_kernel
-    update_par = update_kernel_par
-    partial_fit = partial_fit_kernel
-    partial_fit_par = partial_fit_kernel_par
-
-
-# Input dimensions up to this get their own compiled update (one compile per n, then cached
-# on disk); above it the unrolled loops gain little and the generic version is used.
-SPECIALISED_MAX_N = 8
-
-
-def entry_points(n: int) -> Specialised | type[Generic]:
-    """The update entry points a model with n inputs uses."""
-    return specialised(n) if n <= SPECIALISED_MAX_N else Generic
-
-
 @njit(cache=True)
-def _predict_rows(row, irow, xn_all, o, n, cutoff, kind, diag_only, Y, CONF, MAXW, want_conf,
+def _predict_rows(row, irow, xn_all, o, nd, cutoff, kind, diag_only, Y, CONF, MAXW, want_conf,
                   t0, t1):  # fmt: skip
+    """Rows t0 <= t < t1 of output o (normalised units; ``_predict_finish`` scales them)."""
+    n = dim(nd)
     K = irow[I_NRFS]
     fb = field_bases(n, irow[I_CAP])
     fs = field_strides(n)
-    ws = make_ws(n)
-    yk = np.empty(K)
-    wk = np.empty(K)
-    sk = np.empty(K)
-    qk = np.empty(K)
+    ws_ = make_ws(n)
+    qk_ = np.empty(K)
+    ik_ = np.empty(K, dtype=np.int64)
+    kc = K if want_conf else 0  # (the confidence's per-RF terms)
+    yk_ = np.empty(kc)
+    wk_ = np.empty(kc)
+    sk_ = np.empty(kc)
+    # borrowed views (see ``borrow``): a row view xn_all[t] then costs no reference counting
+    row, irow, xn_all, Y, CONF, MAXW, ws = _borrow_all(row, irow, xn_all, Y, CONF, MAXW, ws_)
+    qk, ik, yk, wk, sk, _, _ = _borrow_all(qk_, ik_, yk_, wk_, sk_, ws_, ws_)
     ftr = fb[F_TRUST]
     qlim = q_limit(cutoff, kind)
     for t in range(t0, t1):
@@ -1636,18 +1630,13 @@ def _predict_rows(row, irow, xn_all, o, n, cutoff, kind, diag_only, Y, CONF, MAX
         wsum = 0.0
         ysum = 0.0
         m = 0
-        qmin = np.inf
-        all_distances(row, fb, fs, K, xn, n, diag_only, qk)
-        for k in range(K):
-            q = qk[k]
-            if q < qmin:
-                qmin = q
-            if not q < qlim:
-                continue
-            w = kernel_w(q, kind)
+        na, qmin = active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, qk, ik)
+        for j in range(na):
+            k = ik[j]
+            w = kernel_w(qk[j], kind)
             if w > cutoff and row[ftr + k * fs[F_TRUST]] != 0.0:
                 R = irow[I_HEADER + k]
-                yp, sp = rf_predict(row, fb, fs, k, R, xn, n, ws)
+                yp, sp = rf_predict(row, fb, fs, k, R, xn, nd, ws)
                 ysum += w * yp
                 wsum += w
                 if want_conf:
@@ -1684,8 +1673,8 @@ def all_finite(X):
 
 
 @njit(cache=True)
-def _predict_prepare(hp, X):
-    n = int(hp[HP_N_IN])
+def _predict_prepare(hp, X, nd):
+    n = dim(nd)
     n_out = int(hp[HP_N_OUT])
     a_in, _, _, _, _ = _hp_bases(n, n_out)
     N = X.shape[0]
@@ -1693,7 +1682,7 @@ def _predict_prepare(hp, X):
     for t in range(N):
         for i in range(n):
             xn[t, i] = X[t, i] / hp[a_in + i]
-    return n, n_out, xn
+    return n_out, xn
 
 
 @njit(cache=True)
@@ -1710,6 +1699,38 @@ def _predict_finish(hp, Y, CONF, fill, N, n, n_out):
 
 
 @njit(cache=True)
+def _predict_serial(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf, nd):
+    n_out, xn = _predict_prepare(hp, X, nd)
+    kind = int(hp[HP_KERNEL])
+    diag_only = hp[HP_DIAG_ONLY] != 0.0
+    N = X.shape[0]
+    for o in range(n_out):
+        _predict_rows(fbuf[o], ibuf[o], xn, o, nd, cutoff, kind, diag_only, Y, CONF, MAXW,
+                      want_conf, 0, N)  # fmt: skip
+    _predict_finish(hp, Y, CONF, fill, N, dim(nd), n_out)
+
+
+PREDICT_BLOCK_ROWS = 64  # rows per parallel task of the batch prediction
+
+
+@njit(cache=True, parallel=True)
+def _predict_parallel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf, nd):
+    n_out, xn = _predict_prepare(hp, X, nd)
+    kind = int(hp[HP_KERNEL])
+    diag_only = hp[HP_DIAG_ONLY] != 0.0
+    N = X.shape[0]
+    n_blocks = (N + PREDICT_BLOCK_ROWS - 1) // PREDICT_BLOCK_ROWS
+    for bi in prange(n_blocks * n_out):  # every row is computed alone: any split is exact
+        o = bi % n_out
+        b = bi // n_out
+        t0 = b * PREDICT_BLOCK_ROWS
+        t1 = min(N, t0 + PREDICT_BLOCK_ROWS)
+        _predict_rows(fbuf[o], ibuf[o], xn, o, nd, cutoff, kind, diag_only, Y, CONF, MAXW,
+                      want_conf, t0, t1)  # fmt: skip
+    _predict_finish(hp, Y, CONF, fill, N, dim(nd), n_out)
+
+
+@njit(cache=True)
 def predict_kernel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
     """Predictions Y (N, n_out), confidence CONF and maximum activation MAXW for X (N, n).
 
@@ -1717,33 +1738,157 @@ def predict_kernel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
     ``fill`` and CONF is +inf. conf = sqrt(Σ w σ_k² + Σ w (ŷ_k - ŷ)²) / Σ w with
     σ_k² = sum_e_cv2 / (sum_w - SSp) · (1 + w Σ s²/SSs2) (ref. lwpr 1.2), with the
     statistics accumulated from an RF's first sample (F_SECVC, F_SWC, F_SSPC, see
-    ``_layout``).
+    ``_layout``). ``specialised(n).predict`` is the same with n a compile-time constant.
     """
-    n, n_out, xn = _predict_prepare(hp, X)
-    kind = int(hp[HP_KERNEL])
-    diag_only = hp[HP_DIAG_ONLY] != 0.0
-    N = X.shape[0]
-    for o in range(n_out):
-        _predict_rows(fbuf[o], ibuf[o], xn, o, n, cutoff, kind, diag_only, Y, CONF, MAXW,
-                      want_conf, 0, N)  # fmt: skip
-    _predict_finish(hp, Y, CONF, fill, N, n, n_out)
+    _predict_serial(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf, int(hp[HP_N_IN]))
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def predict_kernel_par(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
-    """As :func:`predict_kernel`, blocks of rows in parallel threads."""
-    n, n_out, xn = _predict_prepare(hp, X)
+    """As :func:`predict_kernel`, blocks of rows (and the outputs) in parallel threads."""
+    _predict_parallel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf,
+                      int(hp[HP_N_IN]))  # fmt: skip
+
+
+@njit(cache=True)
+def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
+    """The prediction y (n_out,) at one input x (n,): the arithmetic of :func:`predict_kernel`
+    (fill NaN, no confidence) with no allocation (the activations go to the model's scratch).
+    False, nothing written, if x is not finite."""
+    fbuf, ibuf, hp, x, y, scr, _ = _borrow_all(fbuf, ibuf, hp, x, y, scr, scr)
+    n = dim(nd)
+    n_out = int(hp[HP_N_OUT])
+    a_in, a_out, _, _, _ = _hp_bases(n, n_out)
+    for i in range(n):
+        if not math.isfinite(x[i]):
+            return False
     kind = int(hp[HP_KERNEL])
     diag_only = hp[HP_DIAG_ONLY] != 0.0
-    N = X.shape[0]
-    n_blocks = 16
+    qlim = q_limit(cutoff, kind)
     for o in range(n_out):
-        for bi in prange(n_blocks):
-            t0 = (N * bi) // n_blocks
-            t1 = (N * (bi + 1)) // n_blocks
-            _predict_rows(fbuf[o], ibuf[o], xn, o, n, cutoff, kind, diag_only, Y, CONF, MAXW,
-                          want_conf, t0, t1)  # fmt: skip
-    _predict_finish(hp, Y, CONF, fill, N, n, n_out)
+        row = fbuf[o]
+        irow = ibuf[o]
+        cap = irow[I_CAP]
+        K = irow[I_NRFS]
+        xn, act, ws = _scratch(scr[o], n, cap)
+        for i in range(n):
+            xn[i] = x[i] / hp[a_in + i]
+        fb = field_bases(n, cap)
+        fs = field_strides(n)
+        ftr = fb[F_TRUST]
+        na, _ = active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, act[0], act[1])
+        wsum = 0.0
+        ysum = 0.0
+        for j in range(na):
+            k = int(act[1, j])
+            w = kernel_w(act[0, j], kind)
+            if w > cutoff and row[ftr + k * fs[F_TRUST]] != 0.0:
+                yp, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
+                ysum += w * yp
+                wsum += w
+        if wsum > 0.0:
+            y[o] = (ysum / wsum) * hp[a_out + o]
+        else:
+            y[o] = np.nan
+    return True
+
+
+@njit(cache=True)
+def predict_one_kernel(fbuf, ibuf, hp, x, cutoff, y, scr):
+    """One sample's prediction (see :func:`_predict_one`), n given at run time."""
+    return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, int(hp[HP_N_IN]))
+
+
+class Specialised:
+    """The entry points for one input dimension n, n a compile-time constant.
+
+    Same signatures and results as :func:`update_kernel`, :func:`update_kernel_par`,
+    :func:`partial_fit_kernel`, :func:`partial_fit_kernel_par`, :func:`predict_kernel`,
+    :func:`predict_kernel_par` and :func:`predict_one_kernel`.
+    """
+
+    def __init__(self, n: int) -> None:
+        nd = (0,) * n  # a closure constant: numba types it as a tuple of length n
+
+        @njit(cache=True)
+        def update(fbuf, ibuf, hp, x, y, out, scr):
+            return _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd)
+
+        @njit(cache=True)
+        def update_par(fbuf, ibuf, hp, x, y, out, scr):
+            return _update_parallel(fbuf, ibuf, hp, x, y, out, scr, nd)
+
+        @njit(cache=True)
+        def partial_fit(fbuf, ibuf, hp, X, Y, out, progress, scr):
+            _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd)
+
+        @njit(cache=True)
+        def partial_fit_par(fbuf, ibuf, hp, X, Y, out, progress, scr):
+            _fit_parallel(fbuf, ibuf, hp, X, Y, out, progress, scr, nd)
+
+        @njit(cache=True)
+        def predict(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
+            _predict_serial(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf, nd)
+
+        @njit(cache=True)
+        def predict_par(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
+            _predict_parallel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf, nd)
+
+        @njit(cache=True)
+        def predict_one(fbuf, ibuf, hp, x, cutoff, y, scr):
+            return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
+
+        self.n = n
+        self.update = update
+        self.update_par = update_par
+        self.partial_fit = partial_fit
+        self.partial_fit_par = partial_fit_par
+        self.predict = predict
+        self.predict_par = predict_par
+        self.predict_one = predict_one
+
+
+def compiled_entry(disp, args: tuple):
+    """The compiled function of dispatcher ``disp`` for the types of ``args`` (compiled or
+    loaded from the cache on first use), callable without the dispatcher's type resolution
+    (~0.15 µs of a one-sample call). The caller must pass arguments of exactly those types
+    (it is not checked: the model's own buffers and native float64 C-contiguous vectors it
+    checked). With NUMBA_DISABLE_JIT=1, ``disp`` itself."""
+    if not hasattr(disp, "overloads"):
+        return disp
+    sig = tuple(typeof(a) for a in args)
+    if sig not in disp.overloads:
+        disp.compile(sig)
+    return disp.overloads[sig].entry_point
+
+
+@functools.cache
+def specialised(n: int) -> Specialised:
+    """The entry points specialised for input dimension n (made once per process)."""
+    return Specialised(n)
+
+
+class Generic:
+    """The update entry points compiled once for every n (the attributes of Specialised)."""
+
+    n = None
+    update = update_kernel
+    update_par = update_kernel_par
+    partial_fit = partial_fit_kernel
+    partial_fit_par = partial_fit_kernel_par
+    predict = predict_kernel
+    predict_par = predict_kernel_par
+    predict_one = predict_one_kernel
+
+
+# Input dimensions up to this get their own compiled update (one compile per n, then cached
+# on disk); above it the unrolled loops gain little and the generic version is used.
+SPECIALISED_MAX_N = 8
+
+
+def entry_points(n: int) -> Specialised | type[Generic]:
+    """The update entry points a model with n inputs uses."""
+    return specialised(n) if n <= SPECIALISED_MAX_N else Generic
 
 
 @njit(cache=True)

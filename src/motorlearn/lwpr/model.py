@@ -86,6 +86,7 @@ from .parameters import (
 INITIAL_CAPACITY = 16
 _FLOAT64 = np.dtype(np.float64)  # the native-order float64 dtype (a singleton)
 _UNIT_STRIDE = (_FLOAT64.itemsize,)
+_NAN = np.nan  # predict()'s default fill_value (its fast path tests for this object)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
 # times the batch length for partial_fit). partial_fit forks once per batch, each thread
 # streaming the whole batch through one output's sub-model. update() handles one sample: a
@@ -319,7 +320,10 @@ class LWPR:
     def _init_runtime(self) -> None:
         """What a model holds besides its state and buffers (not saved, not copied)."""
         self._entry = K.entry_points(self._n_in)  # compiled update kernels for this n_in
+        self._update1: Any = None  # compiled entries of the one-sample fast paths
+        self._predict1: Any = None
         self._x_shape = (self._n_in,)
+        self._y1_shape = (1,) if self._n_out == 1 else None  # (update()'s fast path)
         self._y_shape = (self._n_out,)
         self._trial_i = 0  # position in the serial / parallel update() trial cycle
         self._trial_s: list[list[float]] = [[], []]  # per-call seconds, serial / parallel
@@ -392,9 +396,29 @@ class LWPR:
         x (n_in,), y (n_out,) (a scalar when n_out == 1), in physical units. The
         prediction is NaN for an output where no trustworthy RF was active (> 0.001).
         """
-        # fast path: a native float64 C-contiguous vector of the right length is passed to
-        # the kernel as it is (shape and strides tuples: ndim, length and contiguity in two
-        # comparisons); anything else goes through the full conversion and checks
+        # fast path of a one-output model: native float64 C-contiguous vectors x and y of the
+        # right lengths (shape and strides tuples: ndim, length and contiguity in two
+        # comparisons) go to the kernel as they are. It refuses (changing nothing) a sample
+        # that is not finite or a model at capacity: the checked path below then raises or
+        # grows, and calls it again
+        if (type(x) is np.ndarray and type(y) is np.ndarray and x.dtype is _FLOAT64
+                and y.dtype is _FLOAT64 and x.shape == self._x_shape
+                and y.shape == self._y1_shape and x.strides == _UNIT_STRIDE):  # fmt: skip
+            # (y of shape (1,): its one element is contiguous whatever its stride)
+            out = np.empty(1)
+            f = self._update1
+            if f is None:  # (the compiled update for the types of these arrays, once)
+                f = self._update1 = K.compiled_entry(
+                    self._entry.update, (self._fbuf, self._ibuf, self._hp, out, out, out,
+                                         self._scr))  # fmt: skip
+            if f(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr) == 0:
+                return out
+        return self._update_checked(x, y)
+
+    def _update_checked(self, x: Any, y: Any) -> np.ndarray:
+        """:meth:`update` for any input: converted and checked, grown when at capacity."""
+        # a native float64 C-contiguous vector of the right length is passed to the kernel
+        # as it is; anything else goes through the full conversion and checks
         if not (type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == self._x_shape
                 and x.strides == _UNIT_STRIDE):  # fmt: skip
             x = check_x(x, self._n_in)
@@ -489,7 +513,7 @@ class LWPR:
     # ------------------------------------------------------------------ prediction
 
     def predict(self, X: Any, *, cutoff: float = 0.001, return_conf: bool = False,
-                return_max_w: bool = False, fill_value: float = np.nan) -> Any:  # fmt: skip
+                return_max_w: bool = False, fill_value: float = _NAN) -> Any:  # fmt: skip
         """Predict for one sample (n_in,) → (n_out,) or a batch (N, n_in) → (N, n_out).
 
         Only trustworthy RFs with activation > cutoff contribute; where there is none the
@@ -497,6 +521,22 @@ class LWPR:
         ``return_conf`` also the confidence bound (same shape, units of y), with
         ``return_max_w`` the maximum activation per output.
         """
+        # fast path for one sample: a native float64 contiguous vector of the right length,
+        # a float cutoff in [0, 1] and the other options at their defaults go straight to
+        # the compiled one-sample kernel (it refuses non-finite x; the checks below then
+        # raise as for any input)
+        if (type(X) is np.ndarray and X.dtype is _FLOAT64 and X.shape == self._x_shape
+                and X.strides == _UNIT_STRIDE and type(cutoff) is float and 0.0 <= cutoff <= 1.0
+                and return_conf is False and return_max_w is False
+                and fill_value is _NAN):  # fmt: skip
+            y = np.empty(self._n_out)
+            f = self._predict1
+            if f is None:  # (the compiled one-sample prediction for these types, once)
+                f = self._predict1 = K.compiled_entry(
+                    self._entry.predict_one, (self._fbuf, self._ibuf, self._hp, y, cutoff, y,
+                                              self._scr))  # fmt: skip
+            if f(self._fbuf, self._ibuf, self._hp, X, cutoff, y, self._scr):
+                return y
         if not (type(cutoff) is float and 0.0 <= cutoff <= 1.0):
             cutoff = check_real("cutoff", cutoff, low=0.0, high=1.0, low_open=False)
         if type(fill_value) is not float:
@@ -526,9 +566,9 @@ class LWPR:
         buf = np.empty((3, N, self._n_out))
         Y, C, W = buf[0], buf[1], buf[2]
         if N * int(self._ibuf[0, I_NRFS]) * n >= PARALLEL_PREDICT_WORK:
-            kern = K.predict_kernel_par
+            kern = self._entry.predict_par
         else:
-            kern = K.predict_kernel
+            kern = self._entry.predict
         kern(self._fbuf, self._ibuf, self._hp, Xa, cutoff, fill_value, Y, C, W, want_conf)
         if single:
             Y, C, W = Y[0], C[0], W[0]
