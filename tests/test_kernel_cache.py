@@ -241,6 +241,7 @@ KNOWN = {
     _LWPR_LAYOUT.format(caller, callee, callee)
     for caller, callees in (
         ("_predict_rows", ("field_bases", "field_strides")),
+        ("_predict_one", ("field_bases", "field_strides")),
         ("jacobian_kernel", ("field_bases", "field_strides")),
         ("rf_move", ("field_bases", "field_strides", "rf_offsets")),
         ("submodel_update", ("field_bases", "field_strides")),
