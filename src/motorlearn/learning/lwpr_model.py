@@ -40,7 +40,7 @@ from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, CompiledLearner
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.learning.lwpr_parameters import PARAMETERS as MODEL_PARAMETERS
 from motorlearn.lwpr.model import (
-    PREDICT_SIGNATURE,
+    PREDICT_ONE_SIGNATURE,
     UPDATE_NEED_GROW,
     UPDATE_OK,
     UPDATE_SIGNATURE,
@@ -248,7 +248,7 @@ class LWPRInverseModel(InverseModelBase):
         every movement (the state changes when LWPR grows)."""
         handle = self.lwpr.kernels
         own = (self._in_mid, self._in_scale, self._out_mid, self._out_half, self._xn1,
-               self._xn, self._yn, self._out2, self._ycw, (handle.update,), (handle.predict,))
+               self._xn, self._yn, self._out2, self._ycw, (handle.update,), (handle.predict_one,))
 
         def grow() -> tuple:
             return tuple(handle.grow()) + own
@@ -259,29 +259,33 @@ class LWPRInverseModel(InverseModelBase):
 # --------------------------------------------------------------------------- compiled learner
 # state = LWPR's (fbuf, ibuf, hp, scr) + Table 2's (in_mid, in_scale, out_mid, out_half) +
 # scratch: xn1 (1, 8) the normalised input of a prediction; xn (8,), yn (2,), out (2,) those
-# of an update; ycw (3, 1, 2) the prediction's Y, CONF, MAXW + LWPR's update and predict
-# kernels (1-tuples: first-class functions, so that these kernels' cache holds no copy of
+# of an update; ycw (3, 1, 2) the prediction's Y, CONF, MAXW + LWPR's update and one-sample
+# predict kernels (1-tuples: first-class functions, so that these kernels' cache holds no copy of
 # LWPR's code, which lives in, and is invalidated with, motorlearn/lwpr/_kernels.py)
 _f8_1 = types.float64[::1]
 _f8_2 = types.float64[:, ::1]
 _STATE = types.Tuple((_f8_2, types.int64[:, ::1], _f8_1, _f8_2, _f8_1, _f8_1, _f8_1, _f8_1,
                       _f8_2, _f8_1, _f8_1, _f8_1, types.float64[:, :, ::1],
                       types.UniTuple(types.FunctionType(UPDATE_SIGNATURE), 1),
-                      types.UniTuple(types.FunctionType(PREDICT_SIGNATURE), 1)))  # fmt: skip
+                      types.UniTuple(types.FunctionType(PREDICT_ONE_SIGNATURE), 1)))  # fmt: skip
 
 
 @njit(types.none(_STATE, _f8_1, _f8_1, _f8_1), cache=True)
 def _feedforward_kernel(state, step, out, diag):
     """τ̂_FF [N·m] of :meth:`LWPRInverseModel.feedforward` for a Step in the compiled layout."""
-    fbuf, ibuf, hp, _scr, in_mid, in_scale, out_mid, out_half, xn1 = state[:9]
+    fbuf, ibuf, hp, scr, in_mid, in_scale, out_mid, out_half, xn1 = state[:9]
     ycw = state[12]
-    predict = state[14][0]
+    predict_one = state[14][0]
+    x = xn1[0]
     for j in range(8):
-        xn1[0, j] = (step[j] - in_mid[j]) * in_scale[j]
-    Y = ycw[0]
-    predict(fbuf, ibuf, hp, xn1, 0.001, 0.0, Y, ycw[1], ycw[2], False)
+        x[j] = (step[j] - in_mid[j]) * in_scale[j]
+    y = ycw[0, 0]
+    if not predict_one(fbuf, ibuf, hp, x, 0.001, y, scr):
+        y[0] = np.nan
+        y[1] = np.nan
     for j in range(2):
-        out[j] = Y[0, j] * out_half[j] + out_mid[j]
+        yj = y[j] if y[j] == y[j] else 0.0  # no RF active: τ̂_FF = 0, as feedforward()
+        out[j] = yj * out_half[j] + out_mid[j]
 
 
 @njit(types.int64(_STATE, _f8_1, _f8_1), cache=True)

@@ -1602,6 +1602,9 @@ through the pointer, LWPR's code stays in this file's cache, invalidated with th
 PREDICT_SIGNATURE = types.none(_f8_2, types.int64[:, ::1], _f8_1, _f8_2, types.float64,
                                types.float64, _f8_2, _f8_2, _f8_2, types.boolean)  # fmt: skip
 """Signature of :func:`predict_entry`."""
+PREDICT_ONE_SIGNATURE = types.boolean(_f8_2, types.int64[:, ::1], _f8_1, _f8_1, types.float64,
+                                      _f8_1, _f8_2)  # fmt: skip
+"""Signature of ``predict_one_entry_for(n)``: ``(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok``."""
 
 
 @njit(cache=True)
@@ -1984,6 +1987,22 @@ def predict_entry(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
     """:func:`predict_kernel` with an explicit signature, for other files' kernels to call as a
     first-class function (see ``UPDATE_SIGNATURE``)."""
     predict_kernel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf)
+
+
+@functools.cache
+def predict_one_entry_for(n: int):
+    """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok`` for models with n inputs: one
+    sample's prediction as :func:`predict_kernel` computes it (NaN where no RF is active;
+    False and nothing written for a non-finite x) without allocating, compiled with
+    ``PREDICT_ONE_SIGNATURE`` for other files' kernels to call as a first-class function. It
+    uses the model's scratch, as an update does: not for two calls at once on one model."""
+    nd = (0,) * n if n <= SPECIALISED_MAX_N else n
+
+    @njit(PREDICT_ONE_SIGNATURE, cache=True)
+    def predict_one_entry(fbuf, ibuf, hp, x, cutoff, y, scr):
+        return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
+
+    return predict_one_entry
 
 
 @functools.cache

@@ -135,6 +135,7 @@ UPDATE_NEED_GROW = K.NEED_GROW
 ``LWPRKernels.grow()`` and update again (other codes: the sample was refused, nothing changed)."""
 UPDATE_SIGNATURE = K.UPDATE_SIGNATURE
 PREDICT_SIGNATURE = K.PREDICT_SIGNATURE
+PREDICT_ONE_SIGNATURE = K.PREDICT_ONE_SIGNATURE
 
 
 class LWPRKernels(NamedTuple):
@@ -156,6 +157,10 @@ class LWPRKernels(NamedTuple):
     predict: Any
     state: tuple
     grow: Callable[[], tuple]
+    predict_one: Any = None
+    """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok`` (``PREDICT_ONE_SIGNATURE``):
+    one sample's prediction y (n_out,) at x (n_in,) as ``predict`` computes it with
+    fill = NaN, without allocating (it uses ``scr``, as ``update`` does)."""
 
 
 def _real_parameter(idx: int, name: str, doc: str) -> property:
@@ -334,7 +339,8 @@ class LWPR:
         """The compiled update and prediction of this model and the arrays they work on
         ``(fbuf, ibuf, hp, scr)``; see :class:`LWPRKernels`."""
         return LWPRKernels(K.update_entry_for(self._n_in), K.predict_entry,
-                           self._kernel_state(), self._grow_for_kernels)
+                           self._kernel_state(), self._grow_for_kernels,
+                           K.predict_one_entry_for(self._n_in))
 
     def _kernel_state(self) -> tuple:
         return (self._fbuf, self._ibuf, self._hp, self._scr)
