@@ -628,12 +628,16 @@ class LWPR:
         in the units of x: (N, K) (eq. 2.2 with the RFs' current D)."""
         Xa = check_X(X, self._n_in) / self.norm_in
         r = self.rfs(output)
-        d = Xa[:, None, :] - r.centers[None]
-        if self.diag_only:
-            m = np.sqrt(np.einsum("kii->ki", r.D))
-            q = ((d * m[None]) ** 2).sum(-1)
-        else:
-            q = np.einsum("tki,kij,tkj->tk", d, r.D, d)
+        m = np.sqrt(np.einsum("kii->ki", r.D)) if self.diag_only else None
+        q = np.empty((Xa.shape[0], r.centers.shape[0]))
+        # rows in blocks, so that the (rows, K, n_in) differences stay in cache
+        step = max(1, 2**16 // max(1, r.centers.size))
+        for a in range(0, Xa.shape[0], step):
+            d = Xa[a : a + step, None, :] - r.centers[None]
+            if m is not None:
+                q[a : a + step] = ((d * m[None]) ** 2).sum(-1)
+            else:
+                q[a : a + step] = np.einsum("tki,kij,tkj->tk", d, r.D, d)
         if self.kernel == "gaussian":
             return np.exp(-0.5 * q)
         return np.where(q < 4.0, (1.0 - 0.25 * q) ** 2, 0.0)
