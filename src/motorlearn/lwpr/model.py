@@ -135,6 +135,7 @@ UPDATE_NEED_GROW = K.NEED_GROW
 ``LWPRKernels.grow()`` and update again (other codes: the sample was refused, nothing changed)."""
 UPDATE_SIGNATURE = K.UPDATE_SIGNATURE
 PREDICT_SIGNATURE = K.PREDICT_SIGNATURE
+PREDICT_ONE_SIGNATURE = K.PREDICT_ONE_SIGNATURE
 
 
 class LWPRKernels(NamedTuple):
@@ -156,6 +157,10 @@ class LWPRKernels(NamedTuple):
     predict: Any
     state: tuple
     grow: Callable[[], tuple]
+    predict_one: Any = None
+    """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok`` (``PREDICT_ONE_SIGNATURE``):
+    one sample's prediction y (n_out,) at x (n_in,) as ``predict`` computes it with
+    fill = NaN, without allocating (it uses ``scr``, as ``update`` does)."""
 
 
 def _real_parameter(idx: int, name: str, doc: str) -> property:
@@ -334,7 +339,8 @@ class LWPR:
         """The compiled update and prediction of this model and the arrays they work on
         ``(fbuf, ibuf, hp, scr)``; see :class:`LWPRKernels`."""
         return LWPRKernels(K.update_entry_for(self._n_in), K.predict_entry,
-                           self._kernel_state(), self._grow_for_kernels)
+                           self._kernel_state(), self._grow_for_kernels,
+                           K.predict_one_entry_for(self._n_in))
 
     def _kernel_state(self) -> tuple:
         return (self._fbuf, self._ibuf, self._hp, self._scr)
@@ -622,12 +628,16 @@ class LWPR:
         in the units of x: (N, K) (eq. 2.2 with the RFs' current D)."""
         Xa = check_X(X, self._n_in) / self.norm_in
         r = self.rfs(output)
-        d = Xa[:, None, :] - r.centers[None]
-        if self.diag_only:
-            m = np.sqrt(np.einsum("kii->ki", r.D))
-            q = ((d * m[None]) ** 2).sum(-1)
-        else:
-            q = np.einsum("tki,kij,tkj->tk", d, r.D, d)
+        m = np.sqrt(np.einsum("kii->ki", r.D)) if self.diag_only else None
+        q = np.empty((Xa.shape[0], r.centers.shape[0]))
+        # rows in blocks, so that the (rows, K, n_in) differences stay in cache
+        step = max(1, 2**16 // max(1, r.centers.size))
+        for a in range(0, Xa.shape[0], step):
+            d = Xa[a : a + step, None, :] - r.centers[None]
+            if m is not None:
+                q[a : a + step] = ((d * m[None]) ** 2).sum(-1)
+            else:
+                q[a : a + step] = np.einsum("tki,kij,tkj->tk", d, r.D, d)
         if self.kernel == "gaussian":
             return np.exp(-0.5 * q)
         return np.where(q < 4.0, (1.0 - 0.25 * q) ** 2, 0.0)
