@@ -107,8 +107,9 @@ def main() -> None:
     run_sequential_protocol(tiny, LWPRInverseModel.from_config, progress=False)
 
     t0 = time.perf_counter()
-    res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False)
-    serial = time.perf_counter() - t0
+    threaded = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
+                                       threads=1)
+    on_thread = time.perf_counter() - t0
     t0 = time.perf_counter()
     res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
                                   threads=EVALUATION_THREADS)
@@ -148,10 +149,12 @@ def main() -> None:
     ]
     base = rows[0][1]
     print(f"load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(f"protocol, every movement in order in one thread: {serial:.1f} s wall")
-    print(f"protocol, evaluations on {EVALUATION_THREADS} thread(s) as `motorlearn reproduce` "
-          f"runs it (warm JIT cache): {protocol:.1f} s wall (target <= 10 s); its learning "
-          f"real-time factor {res.timing.real_time_factor['learning']:.0f}x (target >= 200x)")
+    print(f"protocol as `motorlearn reproduce` runs it (evaluation threads: "
+          f"{EVALUATION_THREADS}; warm JIT cache): {protocol:.1f} s wall (target <= 10 s); its "
+          f"learning real-time factor {res.timing.real_time_factor['learning']:.0f}x "
+          f"(target >= 200x)")
+    print(f"protocol with its evaluations on a second thread: {on_thread:.1f} s wall; learning "
+          f"{threaded.timing.real_time_factor['learning']:.0f}x")
     print(f"full reproduction with its figures and report: {full:.1f} s wall (target <= 15 s)")
     print(f"RFs at the end: {res.n_rfs}; movement for the loop benchmark: {sim_s:.0f} s, "
           f"object 3, {model.size()} RFs")

@@ -71,6 +71,6 @@ def test_evaluations_on_threads_give_the_whole_result_bit_for_bit():
 
 @pytest.mark.slow
 def test_default_configuration_table3_is_pinned():
-    """The README's Table 3 (``motorlearn reproduce`` at the default configuration, which
-    runs its evaluations on threads)."""
+    """The README's Table 3 (``motorlearn reproduce`` at the default configuration), with the
+    evaluations on two threads: the same bits as in order."""
     _check("default", threads=2)

@@ -167,9 +167,13 @@ def choices_made(cfg: Config) -> list[str]:
     ]
 
 
-EVALUATION_THREADS = 1
+EVALUATION_THREADS = 0
 """Threads that run the reproduction's evaluations (learning off, on snapshots of the model)
-while it learns; the results are bit-identical to running them in order."""
+beside the learning; 0 runs every movement in order in one thread. The results are
+bit-identical either way. 0 by default: the protocol takes about 5 s warm in one thread, and
+on a shared machine an evaluation thread gains no wall time while it slows the learning
+movements it competes with, whose real-time factor ``results.json`` reports
+(``benchmarks/reproduce_bench.py`` times both)."""
 
 
 def reproduction_results(config: Config, *, progress: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -185,8 +189,6 @@ def reproduction_results(config: Config, *, progress: bool = False) -> tuple[dic
     from motorlearn.experiments.retention import interference_diagnosis
     from motorlearn.learning.lwpr_model import LWPRInverseModel
 
-    # LWPR's evaluations leave no state behind: they run on a thread of their own beside the
-    # learning (the machine's second core)
     result = run_sequential_protocol(config, LWPRInverseModel.from_config, progress=progress,
                                      threads=EVALUATION_THREADS)
     recs = result.records
