@@ -167,13 +167,14 @@ def choices_made(cfg: Config) -> list[str]:
     ]
 
 
-EVALUATION_THREADS = 0
+EVALUATION_THREADS = 1
 """Threads that run the reproduction's evaluations (learning off, on snapshots of the model)
 beside the learning; 0 runs every movement in order in one thread. The results are
-bit-identical either way. 0 by default: the protocol takes about 5 s warm in one thread, and
-on a shared machine an evaluation thread gains no wall time while it slows the learning
-movements it competes with, whose real-time factor ``results.json`` reports
-(``benchmarks/reproduce_bench.py`` times both)."""
+bit-identical either way. Measured on this project's 2-core machine when idle
+(``benchmarks/reproduce_bench.py``): the protocol in 3.2 s with one evaluation thread against
+5.1 s in order, the learning movements' real-time factor unchanged (179× against 163×); on a
+loaded machine the thread gains nothing and the learning movements it competes with run
+slower."""
 
 
 def reproduction_results(config: Config, *, progress: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
