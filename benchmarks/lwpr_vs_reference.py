@@ -15,7 +15,7 @@ table prints both counts), and both are called the same way: one Python call per
   model. Target: no slower than the C library (ratio C / this >= 1).
 - smooth8 update: 8 inputs uniform on [-1.45, 1.45]^8, 2 outputs (``lwpr_bench.py``'s
   smooth8), init_D 3 I, diagonal D, no pruning (the reference's w_prune = 1); 12,000 samples
-  grow ~2,500 RFs per output (``partial_fit`` here, ``update`` there; 50,000 grow ~6,800,
+  grow ~3,500 RFs per output (``partial_fit`` here, ``update`` there; 50,000 grow ~6,800,
   where one update of the C library takes ~10 ms), then blocks of 1,000 further samples are
   timed in each (best block). This library runs the outputs in two threads when that pays (``update()`` decides by
   timing). Target: >= 2x faster.
@@ -49,7 +49,7 @@ from motorlearn.lwpr import LWPR
 DEFAULT_BINDING = os.path.join(os.path.expanduser("~"), ".cache", "lwpr-reference", "lwpr-ref")
 MATLAB = dict(init_D=25.0, init_alpha=250.0, w_gen=0.2, diag_only=False, meta=True)
 SMOOTH8 = dict(init_D=3.0)
-N_GROW8 = 12_000  # samples that grow the smooth8 model (~2,500 RFs per output)
+N_GROW8 = 12_000  # samples that grow the smooth8 model (~3,500 RFs per output)
 CUTOFF = 0.001
 # the targets: minimum ratio C time / this library's time
 TARGETS = {
