@@ -24,7 +24,8 @@ table prints both counts), and both are called the same way: one Python call per
 - predict batch: this library's ``predict(X)`` on the whole grid, per sample, against the C
   library's per-sample loop. Target: >= 5x faster. Also on the smooth8 model (2,000 points).
 
-Times are the best of ``--repeat`` (default 5) runs; the ratio column is C time / this
+Times are the best of ``--repeat`` (default 5) runs (of 4x as many for the cross's
+predictions), the two libraries' runs interleaved; the ratio column is C time / this
 library's time (> 1: this library is faster). The load average is printed before and after:
 the machine is shared, so read the ratios, both sides measured in the same run.
 
@@ -174,9 +175,12 @@ def rows_cross(ref_mod: Any, repeat: int, quick: bool) -> tuple[list[dict], dict
     mc, mo = models["c"][-1], models["ours"][-1]
     rfs = (int(mc.num_rfs[0]), int(mo.n_rfs[0]))
     t_pf = best_of(lambda i: ours(2, 1, **MATLAB).partial_fit(X, Y), repeat)
-    p1c = best_of(lambda i: predict_loop(mc.predict, G), repeat)
-    p1o = best_of(lambda i: predict_loop(lambda x, c: mo.predict(x, cutoff=c), G), repeat)
-    pbo = best_of(lambda i: mo.predict(G, cutoff=CUTOFF), repeat)
+    # the predictions are cheap (~2 ms per pass): interleaved, best of 4x as many
+    p1c = p1o = pbo = np.inf
+    for _ in range(4 * repeat):
+        p1c = min(p1c, once(predict_loop, mc.predict, G))
+        p1o = min(p1o, once(predict_loop, lambda x, c: mo.predict(x, cutoff=c), G))
+        pbo = min(pbo, once(lambda: mo.predict(G, cutoff=CUTOFF)))
     pc = np.array([mc.predict(x, CUTOFF)[0] for x in G])
     po = mo.predict(G, cutoff=CUTOFF)[:, 0]
     both = np.isfinite(po)
