@@ -79,7 +79,6 @@ from ._layout import (
     N_FIELDS,
     field_bases,
     field_strides,
-    rec_size,
     rf_offsets,
 )
 
@@ -1371,15 +1370,15 @@ def _update_precheck(ibuf, hp, x, y, n, n_out):
 
 
 @njit(cache=True, inline="always")
-def _buffers_at(fa, ia, ha, sa, nd):
-    """The model's buffers (fbuf, ibuf, hp, scr) from their data addresses (see
-    :func:`buffer_addresses`), as arrays without reference counting."""
+def _buffers_at(fa, ia, ha, sa, fl, nd):
+    """The model's buffers (fbuf, ibuf, hp, scr) from their data addresses and fbuf's row
+    length fl (see :func:`buffer_addresses`), as arrays without reference counting."""
     n = dim(nd)
     hp = _f8_at(ha)
     n_out = int(hp[HP_N_OUT])
     ib = _i8_at(ia)
     cap = ib[I_CAP]
-    fbuf = carray(_f8_at(fa), (n_out, cap * (2 * n + n * n + rec_size(n))))
+    fbuf = carray(_f8_at(fa), (n_out, fl))
     ibuf = carray(ib, (n_out, I_HEADER + cap))
     hpa = carray(hp, (HP_BASE + n + n_out + 3 * n * n,))
     scr = carray(_f8_at(sa), (n_out, scratch_size(n, cap)))
@@ -1387,13 +1386,13 @@ def _buffers_at(fa, ia, ha, sa, nd):
 
 
 def buffer_addresses(fbuf, ibuf, hp, scr) -> tuple:
-    """The data addresses of a model's C-contiguous buffers, for the one-sample entry points
-    ``update_at`` and ``predict_one_at`` (a numba call unboxes an array in ~50 ns, an integer
-    in ~10): valid while these arrays are the model's."""
+    """The data addresses of a model's C-contiguous buffers and fbuf's row length, for the
+    one-sample entry points ``update_at`` and ``predict_one_at`` (a numba call unboxes an
+    array in ~50 ns, an integer in ~10): valid while these arrays are the model's."""
     for a in (fbuf, ibuf, hp, scr):
         if not a.flags.c_contiguous:
             raise ValueError("the model's buffers must be C-contiguous")
-    return (fbuf.ctypes.data, ibuf.ctypes.data, hp.ctypes.data, scr.ctypes.data)
+    return (fbuf.ctypes.data, ibuf.ctypes.data, hp.ctypes.data, scr.ctypes.data, fbuf.shape[1])
 
 
 @njit(cache=True)
@@ -1718,17 +1717,17 @@ def predict_one_kernel(fbuf, ibuf, hp, x, cutoff, y, scr):
 
 
 @njit(cache=True)
-def update_at_kernel(fa, ia, ha, sa, x, y, out):
+def update_at_kernel(fa, ia, ha, sa, fl, x, y, out):
     """:func:`update_kernel` on the buffers at the addresses fa, ia, ha, sa (fbuf, ibuf, hp,
-    scr; see :func:`buffer_addresses`)."""
-    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, int(_f8_at(ha)[HP_N_IN]))
+    scr; fbuf's rows fl long; see :func:`buffer_addresses`)."""
+    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, int(_f8_at(ha)[HP_N_IN]))
     return _update_serial(fbuf, ibuf, hp, x, y, out, scr, int(hp[HP_N_IN]))
 
 
 @njit(cache=True)
-def predict_one_at_kernel(fa, ia, ha, sa, x, cutoff, y):
-    """:func:`predict_one_kernel` on the buffers at the addresses fa, ia, ha, sa."""
-    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, int(_f8_at(ha)[HP_N_IN]))
+def predict_one_at_kernel(fa, ia, ha, sa, fl, x, cutoff, y):
+    """:func:`predict_one_kernel` on the buffers at the addresses fa, ia, ha, sa (rows fl)."""
+    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, int(_f8_at(ha)[HP_N_IN]))
     return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, int(hp[HP_N_IN]))
 
 
@@ -1772,13 +1771,13 @@ class Specialised:
             return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
 
         @njit(cache=True)
-        def update_at(fa, ia, ha, sa, x, y, out):
-            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, nd)
+        def update_at(fa, ia, ha, sa, fl, x, y, out):
+            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, nd)
             return _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd)
 
         @njit(cache=True)
-        def predict_one_at(fa, ia, ha, sa, x, cutoff, y):
-            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, nd)
+        def predict_one_at(fa, ia, ha, sa, fl, x, cutoff, y):
+            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, nd)
             return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
 
         self.n = n

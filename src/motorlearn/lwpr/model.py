@@ -413,10 +413,10 @@ class LWPR:
             out = _empty(1)
             f = self._update1
             if f is None:  # (the compiled update for the types of these arrays, once)
-                f = self._update1 = K.compiled_entry(self._entry.update_at, (0, 0, 0, 0, out,
-                                                                              out, out))  # fmt: skip
+                f = self._update1 = K.compiled_entry(self._entry.update_at, (0, 0, 0, 0, 0,
+                                                                              out, out, out))  # fmt: skip
             a = self._addr
-            if f(a[0], a[1], a[2], a[3], x, y, out) == 0:
+            if f(a[0], a[1], a[2], a[3], a[4], x, y, out) == 0:
                 return out
         return self._update_checked(x, y)
 
@@ -538,9 +538,9 @@ class LWPR:
             f = self._predict1
             if f is None:  # (the compiled one-sample prediction for these types, once)
                 f = self._predict1 = K.compiled_entry(self._entry.predict_one_at,
-                                                      (0, 0, 0, 0, y, cutoff, y))  # fmt: skip
+                                                      (0, 0, 0, 0, 0, y, cutoff, y))  # fmt: skip
             a = self._addr
-            if f(a[0], a[1], a[2], a[3], X, cutoff, y):
+            if f(a[0], a[1], a[2], a[3], a[4], X, cutoff, y):
                 return y
         if not (type(cutoff) is float and 0.0 <= cutoff <= 1.0):
             cutoff = check_real("cutoff", cutoff, low=0.0, high=1.0, low_open=False)
