@@ -242,7 +242,6 @@ KNOWN = {
     for caller, callees in (
         ("_predict_one", ("field_bases", "field_strides")),
         ("_predict_rows", ("field_bases", "field_strides")),
-        ("_predict_one", ("field_bases", "field_strides")),
         ("jacobian_kernel", ("field_bases", "field_strides")),
         ("rf_move", ("field_bases", "field_strides", "rf_offsets")),
         ("submodel_update", ("field_bases", "field_strides")),
