@@ -1989,19 +1989,20 @@ def predict_entry(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
     predict_kernel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf)
 
 
-@functools.cache
+@njit(PREDICT_ONE_SIGNATURE, cache=True)
+def predict_one_entry(fbuf, ibuf, hp, x, cutoff, y, scr):
+    """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok``: one sample's prediction as
+    :func:`predict_kernel` computes it (NaN where no RF is active; False and nothing written
+    for a non-finite x) without allocating, compiled with ``PREDICT_ONE_SIGNATURE`` for other
+    files' kernels to call as a first-class function. It uses the model's scratch, as an
+    update does: not for two calls at once on one model. One function for every n_in (n read
+    from hp): closures specialised per n with this one signature were mixed up by numba's
+    cache when models of two input dimensions ran in one process."""
+    return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, int(hp[HP_N_IN]))
+
+
 def predict_one_entry_for(n: int):
-    """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok`` for models with n inputs: one
-    sample's prediction as :func:`predict_kernel` computes it (NaN where no RF is active;
-    False and nothing written for a non-finite x) without allocating, compiled with
-    ``PREDICT_ONE_SIGNATURE`` for other files' kernels to call as a first-class function. It
-    uses the model's scratch, as an update does: not for two calls at once on one model."""
-    nd = (0,) * n if n <= SPECIALISED_MAX_N else n
-
-    @njit(PREDICT_ONE_SIGNATURE, cache=True)
-    def predict_one_entry(fbuf, ibuf, hp, x, cutoff, y, scr):
-        return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
-
+    """The one-sample prediction entry (:func:`predict_one_entry`) for models with n inputs."""
     return predict_one_entry
 
 
