@@ -2006,22 +2006,17 @@ def predict_one_entry_for(n: int):
     return predict_one_entry
 
 
-@functools.cache
+@njit(UPDATE_SIGNATURE, cache=True)
+def update_entry(fbuf, ibuf, hp, x, y, out, scr):
+    """:func:`update_kernel` (n read from hp) with ``UPDATE_SIGNATURE``, for other files'
+    kernels to call as a first-class function. One function for every n_in: closures
+    specialised per n under one explicit signature were mixed up by numba between models of
+    two input dimensions in one process (a fresh clone's suite: the 8-input reproduction ran
+    the 6-input ablation's code)."""
+    return update_kernel(fbuf, ibuf, hp, x, y, out, scr)
+
+
 def update_entry_for(n: int):
-    """``update(fbuf, ibuf, hp, x, y, out, scr) -> code`` for models with n inputs, compiled
-    (on first use, then cached on disk) with ``UPDATE_SIGNATURE`` so that other files' kernels
-    call it as a first-class function; the same arithmetic as ``entry_points(n).update``."""
-    if n <= SPECIALISED_MAX_N:
-        nd = (0,) * n
-
-        @njit(UPDATE_SIGNATURE, cache=True)
-        def update_entry(fbuf, ibuf, hp, x, y, out, scr):
-            return _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd)
-
-        return update_entry
-
-    @njit(UPDATE_SIGNATURE, cache=True)
-    def update_entry_generic(fbuf, ibuf, hp, x, y, out, scr):
-        return update_kernel(fbuf, ibuf, hp, x, y, out, scr)
-
-    return update_entry_generic
+    """``update(fbuf, ibuf, hp, x, y, out, scr) -> code`` for models with n inputs
+    (:func:`update_entry`); the same arithmetic as ``entry_points(n).update``."""
+    return update_entry
