@@ -240,12 +240,11 @@ _LWPR_LAYOUT = "motorlearn/lwpr/_kernels.py: {} → {} (motorlearn.lwpr._layout.
 KNOWN = {
     _LWPR_LAYOUT.format(caller, callee, callee)
     for caller, callees in (
-        ("_predict_rows", ("field_bases", "field_strides")),
         ("_predict_one", ("field_bases", "field_strides")),
+        ("_predict_rows", ("field_bases", "field_strides")),
         ("jacobian_kernel", ("field_bases", "field_strides")),
         ("rf_move", ("field_bases", "field_strides", "rf_offsets")),
         ("submodel_update", ("field_bases", "field_strides")),
-        ("submodel_update_ref", ("field_bases", "field_strides")),
     )
     for callee in callees
 }

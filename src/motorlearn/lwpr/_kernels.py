@@ -143,6 +143,28 @@ def _data_pointer(typingctx, arr):
     return sig, codegen
 
 
+@intrinsic
+def _f8_at(typingctx, addr):
+    """The integer ``addr`` as a pointer to float64."""
+    sig = types.CPointer(types.float64)(addr)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def _i8_at(typingctx, addr):
+    """The integer ``addr`` as a pointer to int64."""
+    sig = types.CPointer(types.int64)(addr)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
 def borrow(a):
     """A view of the C-contiguous array ``a`` that is not reference counted (compiled
     code; in Python ``a`` itself). Valid while ``a`` is."""
@@ -185,8 +207,8 @@ def _borrow_all(a, b, c, d, e, f, g):
 # ws: float64 scratch of one RF update, WS_MATS (n, n) matrices then WS_VECS (n,) vectors.
 W_XRES, W_DWDM, W_DJ2, W_DDW, W_DDJ2, W_DJDM = range(6)
 WS_MATS = 6
-W_SOLD, W_ECV, W_YT, W_XMZ, W_Z, W_UNORM, W_OK, W_DX, W_ZP = range(9)
-WS_VECS = 9
+W_SOLD, W_ECV, W_YT, W_XMZ, W_Z, W_UNORM, W_OK, W_DX, W_ZP, W_LE = range(10)
+WS_VECS = 10
 
 
 @njit(cache=True)
@@ -521,336 +543,6 @@ def rf_move(row, irow, n, cap, src, dst):
     irow[I_HEADER + dst] = irow[I_HEADER + src]
 
 
-@njit(cache=True, inline="always")
-def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws):
-    """Update RF k with (xn, yn) at activation w (LWPR Tables 3-5 and sec. 3).
-
-    1. weighted means x̄, β₀; 2. incremental PLS with forgetting (λ per projection);
-    3. leave-one-out distance-metric gradient step on M (optionally meta learning);
-    4. projection addition; 5. forgetting schedule λ ← τλ + λ_f(1-τ).
-    Every division is guarded so that no valid input can make the state non-finite.
-    """
-    n = dim(nd)
-    bC = fb[F_C] + k * fs[F_C]
-    bMX = fb[F_MX] + k * fs[F_MX]
-    bMG = fb[F_MG] + k * fs[F_MG]
-    bM = fb[F_M] + k * fs[F_M]
-    bD = fb[F_D] + k * fs[F_D]
-    bAL = fb[F_ALPHA] + k * fs[F_ALPHA]
-    bB = fb[F_B] + k * fs[F_B]
-    bHM = fb[F_HM] + k * fs[F_HM]
-    bU = fb[F_U] + k * fs[F_U]
-    bP = fb[F_P] + k * fs[F_P]
-    bSXY = fb[F_SXY] + k * fs[F_SXY]
-    bSSX = fb[F_SSX] + k * fs[F_SSX]
-    bBE = fb[F_BETA] + k * fs[F_BETA]
-    bS2 = fb[F_SS2] + k * fs[F_SS2]
-    bSY = fb[F_SSY] + k * fs[F_SSY]
-    bH = fb[F_H] + k * fs[F_H]
-    bRR = fb[F_RR] + k * fs[F_RR]
-    bSW = fb[F_SW] + k * fs[F_SW]
-    bEV = fb[F_SECV] + k * fs[F_SECV]
-    bND = fb[F_ND] + k * fs[F_ND]
-    bL = fb[F_LAM] + k * fs[F_LAM]
-    bS = fb[F_S] + k * fs[F_S]
-    iB0 = fb[F_BETA0] + k * fs[F_BETA0]
-    iE2 = fb[F_SE2] + k * fs[F_SE2]
-    iSP = fb[F_SSP] + k * fs[F_SSP]
-    iTR = fb[F_TRUST] + k * fs[F_TRUST]
-    wX = _wm(n, W_XRES)
-    wDW = _wm(n, W_DWDM)
-    wJ2 = _wm(n, W_DJ2)
-    wDDW = _wm(n, W_DDW)
-    wDDJ = _wm(n, W_DDJ2)
-    wJ = _wm(n, W_DJDM)
-    wSO = _wv(n, W_SOLD)
-    wEC = _wv(n, W_ECV)
-    wYT = _wv(n, W_YT)
-    wXM = _wv(n, W_XMZ)
-    wZ = _wv(n, W_Z)
-    wUN = _wv(n, W_UNORM)
-    wOK = _wv(n, W_OK)
-    wDX = _wv(n, W_DX)
-    R = irow[I_HEADER + k]
-    two_n = 2.0 * n
-    # forgetting factor of this update per projection: λ (reference), or λ^w when forgetting
-    # follows the activation (an RF then forgets in proportion to the data it is given)
-    by_w = hp[HP_FORGET_BY_ACTIVATION] != 0.0
-    le = np.empty(n)
-    for r in range(R):
-        le[r] = math.pow(row[bL + r], w) if by_w else row[bL + r]
-
-    # ---- 1. means (LWPR Table 3, step 1)
-    swl = row[bSW] * le[0]
-    den = swl + w
-    for i in range(n):
-        v = (swl * row[bMX + i] + w * xn[i]) / den
-        row[bMX + i] = v
-        ws[wXM + i] = xn[i] - v
-    b0 = (swl * row[iB0] + w * yn) / den
-    row[iB0] = b0
-    ymz = yn - b0
-
-    # ---- 2. PLS regression (LWPR Table 3, step 2); projections with the old U, P
-    for i in range(n):
-        ws[wX + i] = ws[wXM + i]
-    acc = 0.0
-    for r in range(R):
-        if r > 0:
-            sp_ = ws[wSO + r - 1]
-            for i in range(n):
-                ws[wX + r * n + i] = ws[wX + (r - 1) * n + i] - row[bP + (r - 1) * n + i] * sp_
-        t = 0.0
-        for i in range(n):
-            t += row[bU + r * n + i] * ws[wX + r * n + i]
-        ws[wSO + r] = t
-        acc += row[bBE + r] * t
-        ws[wEC + r] = ymz - acc  # cross-validated residuals (β before the update)
-    Reff = R if row[bND + R - 1] > two_n else R - 1  # projections used by the prediction
-    e_eff = ymz if Reff == 0 else ws[wEC + Reff - 1]
-    ws[wYT] = ymz
-    for r in range(1, R):
-        ws[wYT + r] = ws[wEC + r - 1]
-    all_ok = True
-    for r in range(R):
-        lslow = 0.9 + 0.1 * row[bL + r]  # slower forgetting of the directions (ref.)
-        if by_w:
-            lslow = math.pow(lslow, w)
-        wy = w * ws[wYT + r]
-        t = 0.0
-        for i in range(n):
-            v = lslow * row[bSXY + r * n + i] + wy * ws[wX + r * n + i]
-            row[bSXY + r * n + i] = v
-            t += v * v
-        un = math.sqrt(t)
-        ws[wUN + r] = un
-        if not un > 1e-12:
-            all_ok = False
-    if all_ok:
-        for r in range(R):
-            inv = 1.0 / ws[wUN + r]
-            for i in range(n):
-                row[bU + r * n + i] = row[bSXY + r * n + i] * inv
-    sp = 0.0
-    sp_eff = 0.0
-    for r in range(R):
-        lr = le[r]
-        so = ws[wSO + r]
-        v = lr * row[bS2 + r] + w * so * so
-        if not v > SS2_FLOOR:
-            v = SS2_FLOOR
-        row[bS2 + r] = v
-        inv = 1.0 / v
-        sy = lr * row[bSY + r] + w * ws[wYT + r] * so
-        row[bSY + r] = sy
-        row[bBE + r] = sy * inv
-        ws_ = w * so
-        for i in range(n):
-            sx = lr * row[bSSX + r * n + i] + ws_ * ws[wX + r * n + i]
-            row[bSSX + r * n + i] = sx
-            row[bP + r * n + i] = sx * inv
-        sp += so * so * inv
-        if r < Reff:
-            sp_eff += so * so * inv
-    row[iSP] = le[R - 1] * row[iSP] + w * w * sp
-    l0 = le[0]
-    row[fb[F_SECVC] + k * fs[F_SECVC]] = l0 * row[fb[F_SECVC] + k * fs[F_SECVC]] + w * e_eff * e_eff
-    row[fb[F_SWC] + k * fs[F_SWC]] = l0 * row[fb[F_SWC] + k * fs[F_SWC]] + w
-    row[fb[F_SSPC] + k * fs[F_SSPC]] = l0 * row[fb[F_SSPC] + k * fs[F_SSPC]] + w * w * sp_eff
-    # new projections after the update
-    for i in range(n):
-        ws[wZ + i] = ws[wXM + i]
-    for r in range(R):
-        t = 0.0
-        for i in range(n):
-            t += row[bU + r * n + i] * ws[wZ + i]
-        row[bS + r] = t
-        if r < R - 1:
-            for i in range(n):
-                ws[wZ + i] -= row[bP + r * n + i] * t
-    yp = 0.0
-    for r in range(Reff):  # the newest projection does not contribute yet (ref.)
-        yp += row[bBE + r] * row[bS + r]
-    e = ymz - yp
-    enough0 = row[bND] * max(1.0 - row[bL], ONE_MINUS_LAMBDA_FLOOR) > 0.1
-    if enough0:
-        for r in range(R):
-            ec = ws[wEC + r]
-            row[bEV + r] = le[r] * row[bEV + r] + w * ec * ec
-        row[iE2] = le[R - 1] * row[iE2] + w * e * e
-    e_cv = e_eff  # cv error of the projections in use (ref.)
-    if row[bND] > two_n:  # (ref.: a count of the first projection; stays set)
-        row[iTR] = 1.0
-
-    # ---- 3. distance metric (LWPR Table 5; ref. lwpr_x_update_distance_metric)
-    if hp[HP_UPDATE_D] != 0.0 and enough0:
-        diag_only = hp[HP_DIAG_ONLY] != 0.0
-        meta = hp[HP_META] != 0.0
-        gamma = hp[HP_PENALTY] / n
-        hw = 0.0
-        one_l0 = max(1.0 - row[bL], ONE_MINUS_LAMBDA_FLOOR)
-        for r in range(R):
-            okr = row[bND + r] * one_l0 > 0.1  # with λ of the first projection (ref.)
-            ws[wOK + r] = 1.0 if okr else 0.0
-            if okr:
-                hw += row[bS + r] * row[bS + r] / row[bS2 + r]
-        h = w * hw
-        W = row[bSW] * le[0] + w
-        E = row[bEV + max(Reff, 1) - 1]
-        ratio = row[iE2] / (E + 1e-10)
-        ratio2 = ratio * ratio
-        tm = min(1.0, ratio2 * ratio2)  # transient multiplier (ref.)
-        e_cv2 = e_cv * e_cv
-        sH = 0.0
-        sR = 0.0
-        sPse = 0.0
-        for r in range(R):
-            ps = ws[wOK + r] * row[bS + r] / row[bS2 + r]
-            sH += 2.0 * ps * e * row[bH + r]
-            sR += 2.0 * ps * ps * row[bRR + r]
-            sPse += row[bS + r] * ps * e
-        dJ1dw = -E / (W * W) + (e_cv2 - sH - sR) / W
-        for i in range(n):
-            ws[wDX + i] = xn[i] - row[bC + i]
-        bMM = bMG if diag_only else bM  # diag_only: M is its diagonal, the m_diag field
-        dist_derivatives_flat(row, bMM, bD, ws, nd, dwdq, ddwdqdq, gamma, diag_only, meta)
-        wW = w / W
-        maxM = 0.0
-        finite = True
-        # storage index of M, D, α, b, h element (i, j): i (packed diagonal) or i·n + j
-        for i in range(n):
-            j1 = n if not diag_only else i + 1
-            for j in range(i, j1):
-                g = ws[wDW + i * n + j] * dJ1dw + wW * ws[wJ2 + i * n + j]
-                ws[wJ + i * n + j] = g
-                if not math.isfinite(g):
-                    finite = False
-                ts = i if diag_only else i * n + j
-                maxM = max(maxM, abs(row[bMM + ts]))
-        if finite and tm > 0.0:
-            if meta:
-                sHm = 0.0
-                sH1 = 0.0
-                for r in range(R):
-                    ps = ws[wOK + r] * row[bS + r] / row[bS2 + r]
-                    pse = ps * e
-                    sHm += (-pse / W - 2.0 * ps * sPse) * row[bH + r]
-                    sH1 += pse * row[bH + r]
-                dJ1J1dwdw = (-e_cv2 / (W * W) - 2.0 / W * sHm + 2.0 / W * e * e * hw
-                             - (e_cv2 - 2.0 * sH1) / (W * W) + E / (W * W * W))  # fmt: skip
-                meta_rate = hp[HP_META_RATE]
-                for i in range(n):
-                    j1 = n if not diag_only else i + 1
-                    for j in range(i, j1):
-                        t = i * n + j
-                        ts = i if diag_only else t
-                        g = ws[wJ + t]
-                        dwm = ws[wDW + t]
-                        dd = ws[wDDW + t] * dJ1dw + dwm * dwm * dJ1J1dwdw + wW * ws[wDDJ + t]
-                        aux = meta_rate * tm * g * row[bHM + ts]
-                        aux = min(0.1, max(-0.1, aux))
-                        bb = row[bB + ts] - aux
-                        bb = min(10.0, max(-10.0, bb))
-                        row[bB + ts] = bb
-                        a = math.exp(bb)
-                        row[bAL + ts] = a
-                        f = 1.0 - a * dd * tm
-                        if not f > 0.0:
-                            f = 0.0
-                        hnew = row[bHM + ts] * f - a * g * tm
-                        row[bHM + ts] = hnew if math.isfinite(hnew) else 0.0
-            lim = 0.1 * maxM
-            for i in range(n):
-                j1 = n if not diag_only else i + 1
-                for j in range(i, j1):
-                    ts = i if diag_only else i * n + j
-                    delta = row[bAL + ts] * ws[wJ + i * n + j] * tm
-                    if delta > lim:
-                        # step limit (ref.): a widening step above 0.1·max|M| halves the
-                        # learning rate and is skipped; b = ln α is left as it is. Limiting
-                        # steps of either sign, and setting b with the halving, were this
-                        # library's departures: on the rule suite they made RFs shrink too
-                        # slowly in n dimensions (8-D smooth task: nMSE 0.12 against the
-                        # reference rules' 0.067; benchmarks/README.md)
-                        row[bAL + ts] *= 0.5
-                    elif abs(row[bMM + ts] - delta) > M_MAX:
-                        # this library's guard, not the reference's: a shrinking step that
-                        # would take |M_ij| beyond M_MAX (an RF narrower than 1e-50 in
-                        # normalised units, only reached from hostile targets) is skipped
-                        # and α halved, so that D = MᵀM cannot overflow
-                        row[bAL + ts] *= 0.5
-                    else:
-                        row[bMM + ts] -= delta
-            if not diag_only:
-                for i in range(n):
-                    row[bMG + i] = row[bM + i * n + i]
-                    for j in range(i, n):
-                        t = 0.0
-                        for l in range(0, i + 1):
-                            t += row[bM + l * n + i] * row[bM + l * n + j]
-                        row[bD + i * n + j] = t
-                        row[bD + j * n + i] = t
-        # memory traces (after the step, ref.)
-        # 1/(1-h) as the reference (h > 1 makes it negative); only |1-h| < 1e-4 is
-        # bounded, against a division by ~0. Bounding 1-h ≥ 1e-4 (this library's former
-        # rule) changed which RFs grow in n dimensions, and lost with the reference's
-        # pruning rule on the 8-D smooth task (benchmarks/README.md)
-        one_h = 1.0 - h
-        if abs(one_h) < ONE_MINUS_H_FLOOR:
-            one_h = ONE_MINUS_H_FLOOR
-        fH = w / one_h * e_cv * tm
-        fR = w * w * e_cv2 / one_h * tm
-        if math.isfinite(fH) and math.isfinite(fR):
-            for r in range(R):
-                if ws[wOK + r] != 0.0:
-                    lr = le[r]
-                    sr = row[bS + r]
-                    row[bH + r] = lr * row[bH + r] + fH * sr
-                    row[bRR + r] = lr * row[bRR + r] + fR * sr * sr
-
-    # ---- 4. add a projection (ref. lwpr_x_check_add_projection)
-    if R < n:
-        mse_r = row[bEV + R - 1] / row[bSW + R - 1] + 1e-10
-        mse_r1 = row[bEV + R - 2] / row[bSW + R - 2] + 1e-10
-        ndR = row[bND + R - 1]
-        if (
-            mse_r / mse_r1 < hp[HP_ADD_THRESHOLD]
-            and ndR / row[bND] > 0.99
-            and ndR * max(1.0 - row[bL + R - 1], ONE_MINUS_LAMBDA_FLOOR) > 0.5
-        ):
-            row[bBE + R] = 0.0
-            for i in range(n):
-                row[bSXY + R * n + i] = 0.0
-                row[bSSX + R * n + i] = 0.0
-                row[bU + R * n + i] = 1.0 if i == R else 0.0
-                row[bP + R * n + i] = 1.0 if i == R else 0.0
-            row[bS2 + R] = hp[HP_INIT_S2]
-            row[bSY + R] = 0.0
-            row[bH + R] = 0.0
-            row[bRR + R] = 0.0
-            row[bSW + R] = 1e-10
-            row[bEV + R] = 0.0
-            row[bND + R] = 0.0
-            row[bL + R] = hp[HP_INIT_LAMBDA]
-            le[R] = math.pow(hp[HP_INIT_LAMBDA], w) if by_w else hp[HP_INIT_LAMBDA]
-            row[bS + R] = 0.0
-            row[iSP] = 0.0
-            R += 1
-            irow[I_HEADER + k] = R
-
-    # ---- 5. counts and forgetting schedule
-    tau = hp[HP_TAU_LAMBDA]
-    lf = hp[HP_FINAL_LAMBDA] * (1.0 - tau)
-    for r in range(R):
-        lr = row[bL + r]
-        row[bSW + r] = row[bSW + r] * le[r] + w
-        row[bND + r] = row[bND + r] * le[r] + 1.0
-        if by_w:  # the schedule advances by the data given: λ_f − λ ← τ^w (λ_f − λ)
-            row[bL + r] = hp[HP_FINAL_LAMBDA] - (hp[HP_FINAL_LAMBDA] - lr) * math.pow(tau, w)
-        else:
-            row[bL + r] = tau * lr + lf
-
-
 # --------------------------------------------------------------------------- reference rules
 #
 # rules="reference": the update of the reference library (lwpr 1.2.6, lwpr_aux.c) with its
@@ -860,7 +552,11 @@ def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws):
 # reciprocal, sum_w counted in the regression step, its unguarded 1/(1-h), its step limit
 # on positive steps only (α halved, b left), its projection test, pruning of the wider RF
 # (smaller trace of D), new RFs copying the template's projections and β₀, and the
-# prediction returned by update() made after the regression step of each RF.
+# prediction returned by update() made after the regression step of each RF. One kernel
+# (:func:`rf_update`, :func:`submodel_update`) serves both rule sets; ``ref`` selects the
+# reference's arithmetic where it differs, and its distance-metric step is its own
+# (:func:`_metric_step_ref`: its derivative formulas differ from this library's in almost
+# every term's order).
 
 
 @njit(cache=True, inline="always")
@@ -898,19 +594,311 @@ def rf_distance_ref(row, fb, fs, k, xn, nd, diag_only, ws):
 
 
 @njit(cache=True, inline="always")
-def rf_update_ref(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws):
-    """Update RF k as the reference does (lwpr_aux_update_means, _update_regression,
-    _update_distance_metric, _check_add_projection and the counts of _update_one_T);
-    returns the RF's prediction after its regression step (normalised units)."""
+def _metric_step(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, hw, W, E, tm, nd, hp,
+                 ws, diag_only, meta):  # fmt: skip
+    """This library's distance-metric step of :func:`rf_update` (LWPR Table 5): the
+    leave-one-out gradient dJ/dM = dw/dM · dJ₁/dw + (w/W) dJ₂/dM, meta learning, the step
+    limit and the memory traces; every division guarded. dx = x - c in ws (W_DX)."""
     n = dim(nd)
-    bC = fb[F_C] + k * fs[F_C]
-    bMX = fb[F_MX] + k * fs[F_MX]
     bMG = fb[F_MG] + k * fs[F_MG]
     bM = fb[F_M] + k * fs[F_M]
     bD = fb[F_D] + k * fs[F_D]
     bAL = fb[F_ALPHA] + k * fs[F_ALPHA]
     bB = fb[F_B] + k * fs[F_B]
     bHM = fb[F_HM] + k * fs[F_HM]
+    bS2 = fb[F_SS2] + k * fs[F_SS2]
+    bH = fb[F_H] + k * fs[F_H]
+    bRR = fb[F_RR] + k * fs[F_RR]
+    bS = fb[F_S] + k * fs[F_S]
+    wDW = _wm(n, W_DWDM)
+    wDDW = _wm(n, W_DDW)
+    wDDJ = _wm(n, W_DDJ2)
+    wOK = _wv(n, W_OK)
+    wJ2 = _wm(n, W_DJ2)
+    wJ = _wm(n, W_DJDM)
+    le = _wv(n, W_LE)
+    gamma = hp[HP_PENALTY] / n
+    sH = 0.0
+    sR = 0.0
+    sPse = 0.0
+    for r in range(R):
+        ps = ws[wOK + r] * row[bS + r] / row[bS2 + r]
+        sH += 2.0 * ps * e * row[bH + r]
+        sR += 2.0 * ps * ps * row[bRR + r]
+        sPse += row[bS + r] * ps * e
+    dJ1dw = -E / (W * W) + (e_cv2 - sH - sR) / W
+    bMM = bMG if diag_only else bM  # diag_only: M is its diagonal, the m_diag field
+    dist_derivatives_flat(row, bMM, bD, ws, nd, dwdq, ddwdqdq, gamma, diag_only, meta)
+    wW = w / W
+    maxM = 0.0
+    finite = True
+    # storage index of M, D, α, b, h element (i, j): i (packed diagonal) or i·n + j
+    for i in range(n):
+        j1 = n if not diag_only else i + 1
+        for j in range(i, j1):
+            g = ws[wDW + i * n + j] * dJ1dw + wW * ws[wJ2 + i * n + j]
+            ws[wJ + i * n + j] = g
+            if not math.isfinite(g):
+                finite = False
+            ts = i if diag_only else i * n + j
+            maxM = max(maxM, abs(row[bMM + ts]))
+    if finite and tm > 0.0:
+        if meta:
+            sHm = 0.0
+            sH1 = 0.0
+            for r in range(R):
+                ps = ws[wOK + r] * row[bS + r] / row[bS2 + r]
+                pse = ps * e
+                sHm += (-pse / W - 2.0 * ps * sPse) * row[bH + r]
+                sH1 += pse * row[bH + r]
+            dJ1J1dwdw = (-e_cv2 / (W * W) - 2.0 / W * sHm + 2.0 / W * e * e * hw
+                         - (e_cv2 - 2.0 * sH1) / (W * W) + E / (W * W * W))  # fmt: skip
+            meta_rate = hp[HP_META_RATE]
+            for i in range(n):
+                j1 = n if not diag_only else i + 1
+                for j in range(i, j1):
+                    t = i * n + j
+                    ts = i if diag_only else t
+                    g = ws[wJ + t]
+                    dwm = ws[wDW + t]
+                    dd = ws[wDDW + t] * dJ1dw + dwm * dwm * dJ1J1dwdw + wW * ws[wDDJ + t]
+                    aux = meta_rate * tm * g * row[bHM + ts]
+                    aux = min(0.1, max(-0.1, aux))
+                    bb = row[bB + ts] - aux
+                    bb = min(10.0, max(-10.0, bb))
+                    row[bB + ts] = bb
+                    a = math.exp(bb)
+                    row[bAL + ts] = a
+                    f = 1.0 - a * dd * tm
+                    if not f > 0.0:
+                        f = 0.0
+                    hnew = row[bHM + ts] * f - a * g * tm
+                    row[bHM + ts] = hnew if math.isfinite(hnew) else 0.0
+        lim = 0.1 * maxM
+        for i in range(n):
+            j1 = n if not diag_only else i + 1
+            for j in range(i, j1):
+                ts = i if diag_only else i * n + j
+                delta = row[bAL + ts] * ws[wJ + i * n + j] * tm
+                if delta > lim:
+                    # step limit (ref.): a widening step above 0.1·max|M| halves the
+                    # learning rate and is skipped; b = ln α is left as it is. Limiting
+                    # steps of either sign, and setting b with the halving, were this
+                    # library's departures: on the rule suite they made RFs shrink too
+                    # slowly in n dimensions (8-D smooth task: nMSE 0.12 against the
+                    # reference rules' 0.067; benchmarks/README.md)
+                    row[bAL + ts] *= 0.5
+                elif abs(row[bMM + ts] - delta) > M_MAX:
+                    # this library's guard, not the reference's: a shrinking step that
+                    # would take |M_ij| beyond M_MAX (an RF narrower than 1e-50 in
+                    # normalised units, only reached from hostile targets) is skipped
+                    # and α halved, so that D = MᵀM cannot overflow
+                    row[bAL + ts] *= 0.5
+                else:
+                    row[bMM + ts] -= delta
+        if not diag_only:
+            for i in range(n):
+                row[bMG + i] = row[bM + i * n + i]
+                for j in range(i, n):
+                    t = 0.0
+                    for l in range(0, i + 1):
+                        t += row[bM + l * n + i] * row[bM + l * n + j]
+                    row[bD + i * n + j] = t
+                    row[bD + j * n + i] = t
+    # memory traces (after the step, ref.)
+    # 1/(1-h) as the reference (h > 1 makes it negative); only |1-h| < 1e-4 is
+    # bounded, against a division by ~0. Bounding 1-h ≥ 1e-4 (this library's former
+    # rule) changed which RFs grow in n dimensions, and lost with the reference's
+    # pruning rule on the 8-D smooth task (benchmarks/README.md)
+    one_h = 1.0 - h
+    if abs(one_h) < ONE_MINUS_H_FLOOR:
+        one_h = ONE_MINUS_H_FLOOR
+    fH = w / one_h * e_cv * tm
+    fR = w * w * e_cv2 / one_h * tm
+    if math.isfinite(fH) and math.isfinite(fR):
+        for r in range(R):
+            if ws[wOK + r] != 0.0:
+                lr = ws[le + r]
+                sr = row[bS + r]
+                row[bH + r] = lr * row[bH + r] + fH * sr
+                row[bRR + r] = lr * row[bRR + r] + fR * sr * sr
+
+
+@njit(cache=True, inline="always")
+def _metric_step_ref(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, W, E, tm, nd, hp,
+                     ws, diag_only, meta):  # fmt: skip
+    """The reference's distance-metric step of :func:`rf_update` (lwpr_aux_update_distance_metric
+    and lwpr_aux_dist_derivatives of lwpr 1.2.6, its arithmetic in its order: unguarded
+    1/(1-h), the step limit on widening steps only). dx = x - c in ws (W_DX)."""
+    n = dim(nd)
+    bMG = fb[F_MG] + k * fs[F_MG]
+    bM = fb[F_M] + k * fs[F_M]
+    bD = fb[F_D] + k * fs[F_D]
+    bAL = fb[F_ALPHA] + k * fs[F_ALPHA]
+    bB = fb[F_B] + k * fs[F_B]
+    bHM = fb[F_HM] + k * fs[F_HM]
+    bS2 = fb[F_SS2] + k * fs[F_SS2]
+    bH = fb[F_H] + k * fs[F_H]
+    bRR = fb[F_RR] + k * fs[F_RR]
+    bL = fb[F_LAM] + k * fs[F_LAM]
+    bS = fb[F_S] + k * fs[F_S]
+    wDW = _wm(n, W_DWDM)
+    wDDW = _wm(n, W_DDW)
+    wDDJ = _wm(n, W_DDJ2)
+    wOK = _wv(n, W_OK)
+    wJ = _wm(n, W_DJ2)  # dJ2/dM, then dJ/dM (as the reference reuses it)
+    wDX = _wv(n, W_DX)
+    wPS = _wv(n, W_SOLD)
+    wPSE = _wv(n, W_YT)
+    penalty = hp[HP_PENALTY] / n
+    penalty += penalty
+    e2 = e * e
+    dJ1dw = -E / W + e_cv2
+    for j in range(R):
+        if ws[wOK + j] != 0.0:
+            ps = row[bS + j] / row[bS2 + j]
+            pse = e * ps
+            ws[wPS + j] = ps
+            ws[wPSE + j] = pse
+            dJ1dw -= 2.0 * pse * row[bH + j] + 2.0 * ps * ps * row[bRR + j]
+        else:
+            ws[wPS + j] = 0.0
+            ws[wPSE + j] = 0.0
+    dJ1dw /= W
+    wW = w / W
+    # derivatives (lwpr_aux_dist_derivatives), dJ/dM = wW·dJ2/dM + dJ1/dw·dw/dM
+    maxM = 0.0
+    if diag_only:
+        for j in range(n):
+            dxj = ws[wDX + j]
+            m = row[bMG + j]
+            d = m * m
+            aux = 2.0 * m
+            dq = dxj * dxj * aux
+            ws[wDW + j] = dq * dwdq
+            if meta:
+                ws[wDDW + j] = ddwdqdq * dq * dq + 2.0 * dwdq * dxj * dxj
+                ws[wDDJ + j] = penalty * (2.0 * d + aux * aux)
+            ws[wJ + j] = wW * (penalty * d * aux) + ws[wDW + j] * dJ1dw
+            if abs(m) > maxM:
+                maxM = abs(m)
+    else:
+        for a in range(n):
+            for c in range(a, n):
+                dq = 0.0
+                s_aux = 0.0
+                s_aux1 = 0.0
+                for i in range(a, n):
+                    m_ai = row[bM + a * n + i]
+                    dq += ws[wDX + i] * m_ai
+                    s_aux += row[bD + i * n + c] * m_ai
+                    if i == c:
+                        s_aux1 += 2.0 * m_ai * m_ai
+                    else:
+                        s_aux1 += m_ai * m_ai
+                t = a * n + c
+                dxc = ws[wDX + c]
+                dq *= 2.0 * dxc
+                ws[wDW + t] = dq * dwdq
+                if meta:
+                    ws[wDDW + t] = ddwdqdq * dq * dq + 2.0 * dwdq * dxc * dxc
+                    ws[wDDJ + t] = 2.0 * penalty * (row[bD + c * n + c] + s_aux1)
+                ws[wJ + t] = wW * (2.0 * penalty * s_aux) + dJ1dw * ws[wDW + t]
+                am = abs(row[bM + t])
+                if am > maxM:
+                    maxM = am
+    if meta:
+        sPse = 0.0
+        for j in range(R):
+            sPse += row[bS + j] * ws[wPSE + j]
+        dd1 = 2.0 * (e2 * h / w - e_cv2 / W) + E / (W * W)
+        for j in range(R):
+            dd1 += 4.0 * (ws[wPSE + j] / W + ws[wPS + j] * sPse) * row[bH + j]
+        dd1 /= W
+        meta_rate = hp[HP_META_RATE]
+        for a in range(n):
+            c1 = a + 1 if diag_only else n
+            for c in range(a, c1):
+                t = a if diag_only else a * n + c
+                g = ws[wJ + t]
+                dwm = ws[wDW + t]
+                ddJ = wW * ws[wDDJ + t] + ws[wDDW + t] * dJ1dw + dwm * dwm * dd1
+                aux = meta_rate * tm * g * row[bHM + t]
+                if aux > 0.1:
+                    aux = 0.1
+                elif aux < -0.1:
+                    aux = -0.1
+                bb = row[bB + t] - aux
+                if bb > 10.0:
+                    bb = 10.0
+                elif bb < -10.0:
+                    bb = -10.0
+                row[bB + t] = bb
+                al = math.exp(bb)
+                row[bAL + t] = al
+                aux = 1.0 - al * ddJ * tm
+                if aux < 0.0:
+                    aux = 0.0
+                row[bHM + t] = row[bHM + t] * aux - al * tm * g
+    lim = 0.1 * maxM
+    for a in range(n):
+        c1 = a + 1 if diag_only else n
+        for c in range(a, c1):
+            t = a if diag_only else a * n + c
+            delta = row[bAL + t] * tm * ws[wJ + t]
+            if delta > lim:
+                row[bAL + t] *= 0.5
+            elif diag_only:
+                row[bMG + a] -= delta
+            else:
+                row[bM + t] -= delta
+    if not diag_only:
+        for c in range(n):
+            row[bMG + c] = row[bM + c * n + c]
+            for i in range(c, n):
+                v = ref_dot(row, bM + i, n, row, bM + c, n, c + 1)
+                row[bD + i * n + c] = v
+                row[bD + c * n + i] = v
+    for j in range(R):
+        if ws[wOK + j] != 0.0:
+            lam = row[bL + j]
+            sj = row[bS + j]
+            row[bH + j] = lam * row[bH + j] + (w / (1.0 - h)) * sj * e_cv * tm
+            row[bRR + j] = lam * row[bRR + j] + (w * w * e_cv2 / (1.0 - h)) * sj * sj * tm
+
+
+@njit(cache=True, inline="always")
+def dot_in_order(a, ia, b, ib, n, ref):
+    """Σ_i a[ia + i]·b[ib + i]: from the first element up, or (ref) in the order of the
+    reference's lwpr_math_dot_product (:func:`ref_dot`)."""
+    if ref:
+        return ref_dot(a, ia, 1, b, ib, 1, n)
+    t = 0.0
+    for i in range(n):
+        t += a[ia + i] * b[ib + i]
+    return t
+
+
+@njit(cache=True, inline="always")
+def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws, ref):
+    """Update RF k with (xn, yn) at activation w (LWPR Tables 3-5 and sec. 3).
+
+    1. weighted means x̄, β₀; 2. incremental PLS with forgetting (λ per projection);
+    3. leave-one-out distance-metric gradient step on M (optionally meta learning);
+    4. projection addition; 5. forgetting schedule λ ← τλ + λ_f(1-τ).
+
+    ``ref`` (rules="reference"): the reference's update (lwpr 1.2.6: lwpr_aux_update_means,
+    _update_regression, _update_distance_metric, _check_add_projection and the counts of
+    _update_one_T) with its arithmetic in its order, returning the RF's prediction after its
+    regression step (normalised units). Otherwise this library's rules: every division is
+    guarded so that no valid input can make the state non-finite, the confidence statistics
+    are kept from the RF's first sample, the "enough data" thresholds are capped at
+    λ = 0.9999 and forgetting may follow the activation; returns 0. The two differ only where
+    the comments say "ref" below.
+    """
+    n = dim(nd)
+    bC = fb[F_C] + k * fs[F_C]
+    bMX = fb[F_MX] + k * fs[F_MX]
     bU = fb[F_U] + k * fs[F_U]
     bP = fb[F_P] + k * fs[F_P]
     bSXY = fb[F_SXY] + k * fs[F_SXY]
@@ -930,244 +918,206 @@ def rf_update_ref(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws):
     iSP = fb[F_SSP] + k * fs[F_SSP]
     iTR = fb[F_TRUST] + k * fs[F_TRUST]
     wX = _wm(n, W_XRES)
-    wDW = _wm(n, W_DWDM)
-    wJ = _wm(n, W_DJ2)  # dJ2/dM, then dJ/dM (as the reference reuses it)
-    wDDW = _wm(n, W_DDW)
-    wDDJ = _wm(n, W_DDJ2)
-    wPS = _wv(n, W_SOLD)
+    wSO = _wv(n, W_SOLD)  # projections with the old U, P; ref: then s/SSs2 per projection
     wEC = _wv(n, W_ECV)
-    wPSE = _wv(n, W_YT)
+    wYT = _wv(n, W_YT)  # regression targets; ref: then e·s/SSs2 per projection
     wXM = _wv(n, W_XMZ)
     wZ = _wv(n, W_Z)
+    wUN = _wv(n, W_UNORM)
     wOK = _wv(n, W_OK)
     wDX = _wv(n, W_DX)
+    le = _wv(n, W_LE)
     R = irow[I_HEADER + k]
     two_n = 2.0 * n
+    # forgetting factor of this update per projection: λ (reference), or λ^w when forgetting
+    # follows the activation (an RF then forgets in proportion to the data it is given)
+    by_w = hp[HP_FORGET_BY_ACTIVATION] != 0.0 and not ref
+    for r in range(R):
+        ws[le + r] = math.pow(row[bL + r], w) if by_w else row[bL + r]
 
-    # means (lwpr_aux_update_means)
-    swl = row[bSW] * row[bL]
-    inv = 1.0 / (swl + w)
-    for i in range(n):
-        mx = (swl * row[bMX + i] + w * xn[i]) * inv
-        row[bMX + i] = mx
-        ws[wXM + i] = xn[i] - mx
-    b0 = (swl * row[iB0] + w * yn) * inv
+    # ---- 1. means (LWPR Table 3, step 1; ref. lwpr_aux_update_means)
+    swl = row[bSW] * ws[le]
+    if ref:  # ref: one reciprocal
+        inv = 1.0 / (swl + w)
+        for i in range(n):
+            v = (swl * row[bMX + i] + w * xn[i]) * inv
+            row[bMX + i] = v
+            ws[wXM + i] = xn[i] - v
+        b0 = (swl * row[iB0] + w * yn) * inv
+    else:
+        den = swl + w
+        for i in range(n):
+            v = (swl * row[bMX + i] + w * xn[i]) / den
+            row[bMX + i] = v
+            ws[wXM + i] = xn[i] - v
+        b0 = (swl * row[iB0] + w * yn) / den
     row[iB0] = b0
-    y = yn - b0
+    ymz = yn - b0
 
-    # regression (lwpr_aux_update_regression): projections with the old U, P
+    # ---- 2. PLS regression (LWPR Table 3, step 2); projections with the old U, P
     for i in range(n):
         ws[wX + i] = ws[wXM + i]
-    for j in range(R):
-        sj = ref_dot(row, bU + j * n, 1, ws, wX + j * n, 1, n)
-        row[bS + j] = sj
-        if j < R - 1:
+    acc = 0.0
+    for r in range(R):
+        if r > 0:
+            sp_ = ws[wSO + r - 1]
             for i in range(n):
-                ws[wX + (j + 1) * n + i] = ws[wX + j * n + i] - row[bP + j * n + i] * sj
-    yres = 0.0
-    for j in range(R):
-        yres = row[bBE + j] * row[bS + j] if j == 0 else row[bBE + j] * row[bS + j] + yres
-        ws[wEC + j] = y - yres
-        row[bSW + j] = row[bSW + j] * row[bL + j] + w
-    ws2 = 0.0
-    for j in range(R):
-        lam = row[bL + j]
-        yt = y if j == 0 else ws[wEC + j - 1]
-        wyt = w * yt
-        un = 0.0
+                ws[wX + r * n + i] = ws[wX + (r - 1) * n + i] - row[bP + (r - 1) * n + i] * sp_
+        t = dot_in_order(row, bU + r * n, ws, wX + r * n, n, ref)
+        ws[wSO + r] = t
+        bs = row[bBE + r] * t
+        if ref:
+            acc = bs if r == 0 else bs + acc
+        else:
+            acc += bs
+        ws[wEC + r] = ymz - acc  # cross-validated residuals (β before the update)
+    if ref:  # ref: sum_w is counted here (this library: with the other counts, step 5)
+        for r in range(R):
+            row[bSW + r] = row[bSW + r] * ws[le + r] + w
+    Reff = R if row[bND + R - 1] > two_n else R - 1  # projections used by the prediction
+    if Reff > 0:
+        e_eff = ws[wEC + Reff - 1]
+    else:
+        e_eff = 0.0 if ref else ymz
+    ws[wYT] = ymz
+    for r in range(1, R):
+        ws[wYT + r] = ws[wEC + r - 1]
+    for r in range(R):
+        lslow = 0.9 + 0.1 * row[bL + r]  # slower forgetting of the directions (ref.)
+        if by_w:
+            lslow = math.pow(lslow, w)
+        wy = w * ws[wYT + r]
+        t = 0.0
         for i in range(n):
-            v = row[bSXY + j * n + i] * (0.9 + 0.1 * lam) + wyt * ws[wX + j * n + i]
-            row[bSXY + j * n + i] = v
-            un += v * v
-        if un > 1e-24:
-            un = 1.0 / math.sqrt(un)
-            for i in range(n):
-                row[bU + j * n + i] = un * row[bSXY + j * n + i]
-        sj = row[bS + j]
-        wsj = w * sj
-        row[bS2 + j] = lam * row[bS2 + j] + sj * wsj
-        row[bSY + j] = lam * row[bSY + j] + yt * wsj
+            v = lslow * row[bSXY + r * n + i] + wy * ws[wX + r * n + i]
+            row[bSXY + r * n + i] = v
+            t += v * v
+        ws[wUN + r] = t
+    if ref:  # ref: each direction normalised unless (nearly) zero
+        for r in range(R):
+            t = ws[wUN + r]
+            if t > 1e-24:
+                inv = 1.0 / math.sqrt(t)
+                for i in range(n):
+                    row[bU + r * n + i] = inv * row[bSXY + r * n + i]
+    else:  # all or none
+        all_ok = True
+        for r in range(R):
+            if not math.sqrt(ws[wUN + r]) > 1e-12:
+                all_ok = False
+        if all_ok:
+            for r in range(R):
+                inv = 1.0 / math.sqrt(ws[wUN + r])
+                for i in range(n):
+                    row[bU + r * n + i] = row[bSXY + r * n + i] * inv
+    sp = 0.0
+    sp_eff = 0.0
+    for r in range(R):
+        lr = ws[le + r]
+        so = ws[wSO + r]
+        v = lr * row[bS2 + r] + w * so * so
+        if not ref and not v > SS2_FLOOR:
+            v = SS2_FLOOR
+        row[bS2 + r] = v
+        inv = 1.0 / v
+        ws_ = w * so
+        if ref:
+            sy = lr * row[bSY + r] + ws[wYT + r] * ws_
+        else:
+            sy = lr * row[bSY + r] + w * ws[wYT + r] * so
+        row[bSY + r] = sy
+        row[bBE + r] = sy * inv
         for i in range(n):
-            row[bSSX + j * n + i] = lam * row[bSSX + j * n + i] + wsj * ws[wX + j * n + i]
-        inv_s = 1.0 / row[bS2 + j]
-        row[bBE + j] = row[bSY + j] * inv_s
-        for i in range(n):
-            row[bP + j * n + i] = inv_s * row[bSSX + j * n + i]
-        ws2 += wsj * wsj * inv_s
-    row[iSP] = row[bL + R - 1] * row[iSP] + ws2
-    # projections with the new U, P (lwpr_aux_compute_projection)
+            sx = lr * row[bSSX + r * n + i] + ws_ * ws[wX + r * n + i]
+            row[bSSX + r * n + i] = sx
+            row[bP + r * n + i] = sx * inv
+        if ref:
+            sp += ws_ * ws_ * inv
+        else:
+            sp += so * so * inv
+            if r < Reff:
+                sp_eff += so * so * inv
+    if ref:
+        row[iSP] = ws[le + R - 1] * row[iSP] + sp
+    else:
+        row[iSP] = ws[le + R - 1] * row[iSP] + w * w * sp
+        # the confidence statistics, from the RF's first sample (this library's)
+        l0 = ws[le]
+        iEC = fb[F_SECVC] + k * fs[F_SECVC]
+        iWC = fb[F_SWC] + k * fs[F_SWC]
+        iPC = fb[F_SSPC] + k * fs[F_SSPC]
+        row[iEC] = l0 * row[iEC] + w * e_eff * e_eff
+        row[iWC] = l0 * row[iWC] + w
+        row[iPC] = l0 * row[iPC] + w * w * sp_eff
+    # new projections after the update (ref. lwpr_aux_compute_projection)
     for i in range(n):
         ws[wZ + i] = ws[wXM + i]
-    for j in range(R):
-        sj = ref_dot(row, bU + j * n, 1, ws, wZ, 1, n)
-        row[bS + j] = sj
-        if j < R - 1:
+    for r in range(R):
+        t = dot_in_order(row, bU + r * n, ws, wZ, n, ref)
+        row[bS + r] = t
+        if r < R - 1:
             for i in range(n):
-                ws[wZ + i] += -sj * row[bP + j * n + i]
-    Reff = R if row[bND + R - 1] > two_n else R - 1
-    ypred = 0.0
-    for j in range(Reff):
-        ypred += row[bBE + j] * row[bS + j]
-    e_cv = ws[wEC + Reff - 1] if Reff > 0 else 0.0
-    e = y - ypred
-    if row[bND] * (1.0 - row[bL]) > 0.1:
-        row[iE2] = row[iE2] * row[bL + R - 1] + w * e * e
-        for j in range(R):
-            row[bEV + j] = row[bEV + j] * row[bL + j] + w * ws[wEC + j] * ws[wEC + j]
-    yp = ypred + b0
-    if row[bND] > two_n:
+                ws[wZ + i] -= row[bP + r * n + i] * t
+    yp = 0.0
+    for r in range(Reff):  # the newest projection does not contribute yet (ref.)
+        yp += row[bBE + r] * row[bS + r]
+    e = ymz - yp
+    one_l0 = 1.0 - row[bL]
+    if not ref:
+        one_l0 = max(one_l0, ONE_MINUS_LAMBDA_FLOOR)
+    enough0 = row[bND] * one_l0 > 0.1
+    if enough0:
+        for r in range(R):
+            ec = ws[wEC + r]
+            row[bEV + r] = ws[le + r] * row[bEV + r] + w * ec * ec
+        row[iE2] = ws[le + R - 1] * row[iE2] + w * e * e
+    e_cv = e_eff  # cv error of the projections in use (ref.)
+    if row[bND] > two_n:  # (ref.: a count of the first projection; stays set)
         row[iTR] = 1.0
 
-    # distance metric (lwpr_aux_update_distance_metric)
-    if hp[HP_UPDATE_D] != 0.0 and row[bND] * (1.0 - row[bL]) > 0.1:
+    # ---- 3. distance metric (LWPR Table 5; ref. lwpr_aux_update_distance_metric)
+    if hp[HP_UPDATE_D] != 0.0 and enough0:
         diag_only = hp[HP_DIAG_ONLY] != 0.0
         meta = hp[HP_META] != 0.0
-        penalty = hp[HP_PENALTY] / n
-        penalty += penalty
-        l0 = 1.0 - row[bL]
-        for j in range(R):
-            ws[wOK + j] = 1.0 if row[bND + j] * l0 > 0.1 else 0.0
-        e2 = e * e
-        e_cv2 = e_cv * e_cv
-        h = 0.0
-        for j in range(R):
-            if ws[wOK + j] != 0.0:
-                h += row[bS + j] * row[bS + j] / row[bS2 + j]
-        h *= w
-        W = row[bSW]
-        if R == 1:
-            E = row[bEV]
-        elif row[bND + R - 1] > two_n:
-            E = row[bEV + R - 1]
+        hw = 0.0
+        for r in range(R):
+            okr = row[bND + r] * one_l0 > 0.1  # with λ of the first projection (ref.)
+            ws[wOK + r] = 1.0 if okr else 0.0
+            if okr:
+                hw += row[bS + r] * row[bS + r] / row[bS2 + r]
+        h = w * hw
+        W = row[bSW] if ref else row[bSW] * ws[le] + w
+        E = row[bEV + max(Reff, 1) - 1]
+        ratio = row[iE2] / (E + 1e-10)
+        ratio2 = ratio * ratio
+        tm = ratio2 * ratio2  # transient multiplier (ref.)
+        if ref:
+            if tm > 1.0:
+                tm = 1.0
         else:
-            E = row[bEV + R - 2]
-        tm = row[iE2] / (E + 1e-10)
-        tm *= tm
-        tm *= tm
-        if tm > 1.0:
-            tm = 1.0
-        dJ1dw = -E / W + e_cv2
-        for j in range(R):
-            if ws[wOK + j] != 0.0:
-                ps = row[bS + j] / row[bS2 + j]
-                pse = e * ps
-                ws[wPS + j] = ps
-                ws[wPSE + j] = pse
-                dJ1dw -= 2.0 * pse * row[bH + j] + 2.0 * ps * ps * row[bRR + j]
-            else:
-                ws[wPS + j] = 0.0
-                ws[wPSE + j] = 0.0
-        dJ1dw /= W
-        wW = w / W
+            tm = min(1.0, tm)
+        e_cv2 = e_cv * e_cv
         for i in range(n):
             ws[wDX + i] = xn[i] - row[bC + i]
-        # derivatives (lwpr_aux_dist_derivatives), dJ/dM = wW·dJ2/dM + dJ1/dw·dw/dM
-        maxM = 0.0
-        if diag_only:
-            for j in range(n):
-                dxj = ws[wDX + j]
-                m = row[bMG + j]
-                d = m * m
-                aux = 2.0 * m
-                dq = dxj * dxj * aux
-                ws[wDW + j] = dq * dwdq
-                if meta:
-                    ws[wDDW + j] = ddwdqdq * dq * dq + 2.0 * dwdq * dxj * dxj
-                    ws[wDDJ + j] = penalty * (2.0 * d + aux * aux)
-                ws[wJ + j] = wW * (penalty * d * aux) + ws[wDW + j] * dJ1dw
-                if abs(m) > maxM:
-                    maxM = abs(m)
+        if ref:
+            _metric_step_ref(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, W, E,
+                             tm, nd, hp, ws, diag_only, meta)  # fmt: skip
         else:
-            for a in range(n):
-                for c in range(a, n):
-                    dq = 0.0
-                    s_aux = 0.0
-                    s_aux1 = 0.0
-                    for i in range(a, n):
-                        m_ai = row[bM + a * n + i]
-                        dq += ws[wDX + i] * m_ai
-                        s_aux += row[bD + i * n + c] * m_ai
-                        if i == c:
-                            s_aux1 += 2.0 * m_ai * m_ai
-                        else:
-                            s_aux1 += m_ai * m_ai
-                    t = a * n + c
-                    dxc = ws[wDX + c]
-                    dq *= 2.0 * dxc
-                    ws[wDW + t] = dq * dwdq
-                    if meta:
-                        ws[wDDW + t] = ddwdqdq * dq * dq + 2.0 * dwdq * dxc * dxc
-                        ws[wDDJ + t] = 2.0 * penalty * (row[bD + c * n + c] + s_aux1)
-                    ws[wJ + t] = wW * (2.0 * penalty * s_aux) + dJ1dw * ws[wDW + t]
-                    am = abs(row[bM + t])
-                    if am > maxM:
-                        maxM = am
-        if meta:
-            sPse = 0.0
-            for j in range(R):
-                sPse += row[bS + j] * ws[wPSE + j]
-            dd1 = 2.0 * (e2 * h / w - e_cv2 / W) + E / (W * W)
-            for j in range(R):
-                dd1 += 4.0 * (ws[wPSE + j] / W + ws[wPS + j] * sPse) * row[bH + j]
-            dd1 /= W
-            meta_rate = hp[HP_META_RATE]
-            for a in range(n):
-                c1 = a + 1 if diag_only else n
-                for c in range(a, c1):
-                    t = a if diag_only else a * n + c
-                    g = ws[wJ + t]
-                    dwm = ws[wDW + t]
-                    ddJ = wW * ws[wDDJ + t] + ws[wDDW + t] * dJ1dw + dwm * dwm * dd1
-                    aux = meta_rate * tm * g * row[bHM + t]
-                    if aux > 0.1:
-                        aux = 0.1
-                    elif aux < -0.1:
-                        aux = -0.1
-                    bb = row[bB + t] - aux
-                    if bb > 10.0:
-                        bb = 10.0
-                    elif bb < -10.0:
-                        bb = -10.0
-                    row[bB + t] = bb
-                    al = math.exp(bb)
-                    row[bAL + t] = al
-                    aux = 1.0 - al * ddJ * tm
-                    if aux < 0.0:
-                        aux = 0.0
-                    row[bHM + t] = row[bHM + t] * aux - al * tm * g
-        lim = 0.1 * maxM
-        for a in range(n):
-            c1 = a + 1 if diag_only else n
-            for c in range(a, c1):
-                t = a if diag_only else a * n + c
-                delta = row[bAL + t] * tm * ws[wJ + t]
-                if delta > lim:
-                    row[bAL + t] *= 0.5
-                elif diag_only:
-                    row[bMG + a] -= delta
-                else:
-                    row[bM + t] -= delta
-        if not diag_only:
-            for c in range(n):
-                row[bMG + c] = row[bM + c * n + c]
-                for i in range(c, n):
-                    v = ref_dot(row, bM + i, n, row, bM + c, n, c + 1)
-                    row[bD + i * n + c] = v
-                    row[bD + c * n + i] = v
-        for j in range(R):
-            if ws[wOK + j] != 0.0:
-                lam = row[bL + j]
-                sj = row[bS + j]
-                row[bH + j] = lam * row[bH + j] + (w / (1.0 - h)) * sj * e_cv * tm
-                row[bRR + j] = lam * row[bRR + j] + (w * w * e_cv2 / (1.0 - h)) * sj * sj * tm
+            _metric_step(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, hw, W, E,
+                         tm, nd, hp, ws, diag_only, meta)  # fmt: skip
 
-    # add a projection (lwpr_aux_check_add_projection)
+    # ---- 4. add a projection (ref. lwpr_x_check_add_projection)
     if R < n:
         mse_r = row[bEV + R - 1] / row[bSW + R - 1] + 1e-10
         mse_r1 = row[bEV + R - 2] / row[bSW + R - 2] + 1e-10
         ndR = row[bND + R - 1]
-        if (mse_r < hp[HP_ADD_THRESHOLD] * mse_r1 and ndR > 0.99 * row[bND]
-                and ndR * (1.0 - row[bL + R - 1]) > 0.5):  # fmt: skip
+        if ref:
+            add = (mse_r < hp[HP_ADD_THRESHOLD] * mse_r1 and ndR > 0.99 * row[bND]
+                   and ndR * (1.0 - row[bL + R - 1]) > 0.5)  # fmt: skip
+        else:
+            add = (mse_r / mse_r1 < hp[HP_ADD_THRESHOLD] and ndR / row[bND] > 0.99
+                   and ndR * max(1.0 - row[bL + R - 1], ONE_MINUS_LAMBDA_FLOOR) > 0.5)  # fmt: skip
+        if add:
             row[bBE + R] = 0.0
             for i in range(n):
                 row[bSXY + R * n + i] = 0.0
@@ -1182,19 +1132,25 @@ def rf_update_ref(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws):
             row[bEV + R] = 0.0
             row[bND + R] = 0.0
             row[bL + R] = hp[HP_INIT_LAMBDA]
+            ws[le + R] = math.pow(hp[HP_INIT_LAMBDA], w) if by_w else hp[HP_INIT_LAMBDA]
             row[bS + R] = 0.0
             row[iSP] = 0.0
             R += 1
             irow[I_HEADER + k] = R
 
-    # counts and forgetting (lwpr_aux_update_one_T)
+    # ---- 5. counts and forgetting schedule
     tau = hp[HP_TAU_LAMBDA]
     lf = hp[HP_FINAL_LAMBDA] * (1.0 - tau)
-    for j in range(R):
-        lam = row[bL + j]
-        row[bND + j] = row[bND + j] * lam + 1.0
-        row[bL + j] = tau * lam + lf
-    return yp
+    for r in range(R):
+        lr = row[bL + r]
+        if not ref:
+            row[bSW + r] = row[bSW + r] * ws[le + r] + w
+        row[bND + r] = row[bND + r] * ws[le + r] + 1.0
+        if by_w:  # the schedule advances by the data given: λ_f − λ ← τ^w (λ_f − λ)
+            row[bL + r] = hp[HP_FINAL_LAMBDA] - (hp[HP_FINAL_LAMBDA] - lr) * math.pow(tau, w)
+        else:
+            row[bL + r] = tau * lr + lf
+    return yp + b0 if ref else 0.0
 
 
 # --------------------------------------------------------------------------- one sub-model
@@ -1211,96 +1167,19 @@ def q_limit(cut, kind):
 
 
 @njit(cache=True)
-def submodel_update_ref(row, irow, hp, xn, yn, nd, act, ws):
-    """One update of a sub-model under the reference's rules (ref. lwpr_aux_update_one_T
-    and lwpr_aux_update_one_add_prune): every RF with w > 0.001 is updated in index order;
-    the prediction is Σ w ŷ_k / Σ w over the trustworthy ones, ŷ_k made after the RF's
-    regression step; a new RF when no w exceeds w_gen, else, when the second largest w
-    exceeds w_prune, the RF with the smaller trace of D (the wider one) is removed."""
-    n = dim(nd)
-    K = irow[I_NRFS]
-    cap = irow[I_CAP]
-    fb = field_bases(n, cap)
-    fs = field_strides(n)
-    diag_only = hp[HP_DIAG_ONLY] != 0.0
-    kind = int(hp[HP_KERNEL])
-    cut = hp[HP_UPDATE_CUTOFF]
-    qlim = q_limit(cut, kind)
-    best = -1
-    qbest = np.inf
-    second = -1
-    q2 = np.inf
-    m = 0
-    aq = raw(act[0])
-    ak = raw(act[1])
-    for k in range(K):
-        q = rf_distance_ref(row, fb, fs, k, xn, nd, diag_only, ws)
-        if not q == q:
-            q = np.inf
-        aq[m] = q  # (the list of candidates grows without a branch)
-        ak[m] = k
-        m += 1 if q < qlim else 0
-        if q < qbest:
-            second = best
-            q2 = qbest
-            best = k
-            qbest = q
-        elif q < q2:
-            second = k
-            q2 = q
-    wbest = kernel_w(qbest, kind) if best >= 0 else 0.0
-    w2 = kernel_w(q2, kind) if second >= 0 else 0.0
-    ysum = 0.0
-    wsum = 0.0
-    ftr = fb[F_TRUST]
-    for j in range(m):
-        q = aq[j]
-        k = int(ak[j])
-        w = kernel_w(q, kind)
-        if w > cut:
-            d1, d2 = kernel_dw(q, w, kind)
-            yp_k = rf_update_ref(row, irow, fb, fs, k, w, d1, d2, xn, yn, nd, hp, ws)
-            if row[ftr + k * fs[F_TRUST]] != 0.0:
-                ysum += w * yp_k
-                wsum += w
-    pred = ysum / wsum if wsum > 0.0 else np.nan
-    if not wbest > hp[HP_W_GEN]:
-        w_gen = hp[HP_W_GEN]
-        tmpl = best if (best >= 0 and wbest > 0.1 * w_gen and row[ftr + best * fs[F_TRUST]] != 0.0) else -1
-        rf_init(row, irow, fb, fs, K, xn, yn, n, tmpl, hp)
-        K += 1
-        irow[I_NRFS] = K
-    elif second >= 0 and w2 > hp[HP_W_PRUNE]:
-        tr_max = 0.0
-        tr_sec = 0.0
-        for i in range(n):
-            if diag_only:
-                a = row[fb[F_MG] + best * fs[F_MG] + i]
-                b = row[fb[F_MG] + second * fs[F_MG] + i]
-                tr_max += a * a
-                tr_sec += b * b
-            else:
-                tr_max += row[fb[F_D] + best * fs[F_D] + i * (n + 1)]
-                tr_sec += row[fb[F_D] + second * fs[F_D] + i * (n + 1)]
-        j = best if tr_max < tr_sec else second
-        if j != K - 1:
-            rf_move(row, irow, n, cap, K - 1, j)
-        K -= 1
-        irow[I_NRFS] = K
-        irow[I_NPRUNED] += 1
-    irow[I_NDATA] += 1
-    return pred, wbest
-
-
-@njit(cache=True)
 def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
-    """One update of a sub-model (one output); returns (prediction before, max activation).
+    """One update of a sub-model (one output); returns (prediction, max activation).
 
+    Every RF with w > update_cutoff is updated, in index order (:func:`rf_update`); a new RF
+    when no w exceeds w_gen; when the two most active RFs both exceed w_prune, the wider one
+    (smaller trace of D) is removed. The prediction is Σ w ŷ_k / Σ w over the trustworthy
+    RFs: ŷ_k made before the update (this library's rules) or after the RF's regression step
+    (rules="reference", ref. lwpr_aux_update_one_T and lwpr_aux_update_one_add_prune, where
+    the distance is computed from D and pruning is skipped when an RF was added).
     ``act`` is scratch (2, cap): q and index of the RFs that can be active.
     The caller guarantees n_rfs < cap (room for one new RF).
     """
-    if hp[HP_RULES] != 0.0:  # (compiled once for every n: n passed as an int)
-        return submodel_update_ref(row, irow, hp, xn, yn, dim(nd), act, ws)
+    ref = hp[HP_RULES] != 0.0
     n = dim(nd)
     K = irow[I_NRFS]
     cap = irow[I_CAP]
@@ -1309,7 +1188,7 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     diag_only = hp[HP_DIAG_ONLY] != 0.0
     kind = int(hp[HP_KERNEL])
     cut = hp[HP_UPDATE_CUTOFF]
-    robust = hp[HP_ROBUST]
+    robust = 0.0 if ref else hp[HP_ROBUST]
     qlim = q_limit(cut, kind)
     # activations: the kernel is monotone in q, so best / second best follow from q. The
     # RFs that can be active (q < qlim) are listed in index order in act[0] (q) and act[1]
@@ -1323,7 +1202,10 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     aq = raw(act[0])
     ak = raw(act[1])
     for k in range(K):
-        q = rf_distance(row, fb, fs, k, xn, nd, diag_only)
+        if ref:  # ref: from D, in the reference's order
+            q = rf_distance_ref(row, fb, fs, k, xn, nd, diag_only, ws)
+        else:
+            q = rf_distance(row, fb, fs, k, xn, nd, diag_only)
         if not q == q:
             q = np.inf
         aq[m] = q  # (the list of candidates grows without a branch)
@@ -1346,38 +1228,45 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
         q = aq[j]
         k = int(ak[j])
         w = kernel_w(q, kind)
-        if w > cut:
-            d1, d2 = kernel_dw(q, w, kind)
+        if not w > cut:
+            continue
+        d1, d2 = kernel_dw(q, w, kind)
+        if ref:
+            yp_k = rf_update(row, irow, fb, fs, k, w, d1, d2, xn, yn, nd, hp, ws, True)
             if row[ftr + k * fs[F_TRUST]] != 0.0:
-                yp_k, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
                 ysum += w * yp_k
                 wsum += w
-                if robust > 0.0:
-                    # robust update (this library's): a residual beyond robust times the
-                    # RF's own error scale σ_k (σ_k² = Σ w e_cv² / Σ w, the confidence
-                    # statistics) scales the sample's weight by (robust σ_k / |r|)², so
-                    # that its contribution w r² to the error statistics that drive the
-                    # metric and the regression is at most robust² σ_k² w (a redescending
-                    # weight, as Cauchy/Tukey M-estimators; Huber 1981)
-                    swc = row[fb[F_SWC] + k * fs[F_SWC]]
-                    if swc > 0.0:
-                        lim2 = robust * robust * row[fb[F_SECVC] + k * fs[F_SECVC]] / swc
-                        r = yn - yp_k
-                        if lim2 > 0.0 and r * r > lim2:
-                            rho = lim2 / (r * r)
-                            w *= rho
-                            d1 *= rho
-                            d2 *= rho
-            rf_update(row, irow, fb, fs, k, w, d1, d2, xn, yn, nd, hp, ws)
+            continue
+        if row[ftr + k * fs[F_TRUST]] != 0.0:
+            yp_k, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
+            ysum += w * yp_k
+            wsum += w
+            if robust > 0.0:
+                # robust update (this library's): a residual beyond robust times the
+                # RF's own error scale σ_k (σ_k² = Σ w e_cv² / Σ w, the confidence
+                # statistics) scales the sample's weight by (robust σ_k / |r|)², so
+                # that its contribution w r² to the error statistics that drive the
+                # metric and the regression is at most robust² σ_k² w (a redescending
+                # weight, as Cauchy/Tukey M-estimators; Huber 1981)
+                swc = row[fb[F_SWC] + k * fs[F_SWC]]
+                if swc > 0.0:
+                    lim2 = robust * robust * row[fb[F_SECVC] + k * fs[F_SECVC]] / swc
+                    r = yn - yp_k
+                    if lim2 > 0.0 and r * r > lim2:
+                        rho = lim2 / (r * r)
+                        w *= rho
+                        d1 *= rho
+                        d2 *= rho
+        rf_update(row, irow, fb, fs, k, w, d1, d2, xn, yn, nd, hp, ws, False)
     pred = ysum / wsum if wsum > 0.0 else np.nan
-    # Remove the RFs this update has collapsed (this library's rule; the reference has
-    # none). The leave-one-out gradient of M_ii is proportional to M_ii, so M_ii -> 0 is an
-    # absorbing state: an RF centred on a thin ridge can widen along it without bound
-    # (cross task, seed 4: M22 from 3.6 to 7e-71), and its activation then exceeds w_gen
-    # over the whole strip, so no RF is ever created there again. Removed, the region gets
-    # new RFs by the w_gen rule. Descending k, so moving the last RF into a freed slot
-    # never skips a candidate; counted in n_pruned.
-    ratio = hp[HP_COLLAPSE_RATIO]  # (an RF wider than 1/ratio times init_D's along some axis)
+    # Remove the RFs this update has collapsed (this library's rule, off by default; the
+    # reference has none). The leave-one-out gradient of M_ii is proportional to M_ii, so
+    # M_ii -> 0 is an absorbing state: an RF centred on a thin ridge can widen along it
+    # without bound (cross task, seed 4: M22 from 3.6 to 7e-71), and its activation then
+    # exceeds w_gen over the whole strip, so no RF is ever created there again. Removed, the
+    # region gets new RFs by the w_gen rule. Descending k, so moving the last RF into a
+    # freed slot never skips a candidate; counted in n_pruned.
+    ratio = 0.0 if ref else hp[HP_COLLAPSE_RATIO]
     if ratio > 0.0 and hp[HP_UPDATE_D] != 0.0:
         _, _, _, hM, _ = _hp_bases(n, int(hp[HP_N_OUT]))
         for j in range(m - 1, -1, -1):
@@ -1406,13 +1295,15 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
                 second = k
     # add an RF (LWPR sec. 3.3)
     w_gen = hp[HP_W_GEN]
-    if not wbest > w_gen:
+    added = not wbest > w_gen
+    if added:
         tmpl = best if (best >= 0 and wbest > 0.1 * w_gen and row[ftr + best * fs[F_TRUST]] != 0.0) else -1
         rf_init(row, irow, fb, fs, K, xn, yn, n, tmpl, hp)
         K += 1
         irow[I_NRFS] = K
-    # prune: of two RFs both active above w_prune remove the wider one (smaller trace D)
-    if second >= 0 and w2 > hp[HP_W_PRUNE]:
+    # prune: of two RFs both active above w_prune remove the wider one (smaller trace D);
+    # ref: not in an update that added an RF
+    if second >= 0 and w2 > hp[HP_W_PRUNE] and not (ref and added):
         tr1 = 0.0
         tr2 = 0.0
         for i in range(n):
@@ -1476,6 +1367,32 @@ def _update_precheck(ibuf, hp, x, y, n, n_out):
         if ibuf[o, I_NRFS] >= ibuf[o, I_CAP]:
             return NEED_GROW
     return OK
+
+
+@njit(cache=True, inline="always")
+def _buffers_at(fa, ia, ha, sa, fl, nd):
+    """The model's buffers (fbuf, ibuf, hp, scr) from their data addresses and fbuf's row
+    length fl (see :func:`buffer_addresses`), as arrays without reference counting."""
+    n = dim(nd)
+    hp = _f8_at(ha)
+    n_out = int(hp[HP_N_OUT])
+    ib = _i8_at(ia)
+    cap = ib[I_CAP]
+    fbuf = carray(_f8_at(fa), (n_out, fl))
+    ibuf = carray(ib, (n_out, I_HEADER + cap))
+    hpa = carray(hp, (HP_BASE + n + n_out + 3 * n * n,))
+    scr = carray(_f8_at(sa), (n_out, scratch_size(n, cap)))
+    return fbuf, ibuf, hpa, scr
+
+
+def buffer_addresses(fbuf, ibuf, hp, scr) -> tuple:
+    """The data addresses of a model's C-contiguous buffers and fbuf's row length, for the
+    one-sample entry points ``update_at`` and ``predict_one_at`` (a numba call unboxes an
+    array in ~50 ns, an integer in ~10): valid while these arrays are the model's."""
+    for a in (fbuf, ibuf, hp, scr):
+        if not a.flags.c_contiguous:
+            raise ValueError("the model's buffers must be C-contiguous")
+    return (fbuf.ctypes.data, ibuf.ctypes.data, hp.ctypes.data, scr.ctypes.data, fbuf.shape[1])
 
 
 @njit(cache=True)
@@ -1802,6 +1719,21 @@ def predict_one_kernel(fbuf, ibuf, hp, x, cutoff, y, scr):
     return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, int(hp[HP_N_IN]))
 
 
+@njit(cache=True)
+def update_at_kernel(fa, ia, ha, sa, fl, x, y, out):
+    """:func:`update_kernel` on the buffers at the addresses fa, ia, ha, sa (fbuf, ibuf, hp,
+    scr; fbuf's rows fl long; see :func:`buffer_addresses`)."""
+    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, int(_f8_at(ha)[HP_N_IN]))
+    return _update_serial(fbuf, ibuf, hp, x, y, out, scr, int(hp[HP_N_IN]))
+
+
+@njit(cache=True)
+def predict_one_at_kernel(fa, ia, ha, sa, fl, x, cutoff, y):
+    """:func:`predict_one_kernel` on the buffers at the addresses fa, ia, ha, sa (rows fl)."""
+    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, int(_f8_at(ha)[HP_N_IN]))
+    return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, int(hp[HP_N_IN]))
+
+
 class Specialised:
     """The entry points for one input dimension n, n a compile-time constant.
 
@@ -1841,6 +1773,16 @@ class Specialised:
         def predict_one(fbuf, ibuf, hp, x, cutoff, y, scr):
             return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
 
+        @njit(cache=True)
+        def update_at(fa, ia, ha, sa, fl, x, y, out):
+            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, nd)
+            return _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd)
+
+        @njit(cache=True)
+        def predict_one_at(fa, ia, ha, sa, fl, x, cutoff, y):
+            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, nd)
+            return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
+
         self.n = n
         self.update = update
         self.update_par = update_par
@@ -1849,6 +1791,8 @@ class Specialised:
         self.predict = predict
         self.predict_par = predict_par
         self.predict_one = predict_one
+        self.update_at = update_at
+        self.predict_one_at = predict_one_at
 
 
 def compiled_entry(disp, args: tuple):
@@ -1882,6 +1826,8 @@ class Generic:
     predict = predict_kernel
     predict_par = predict_kernel_par
     predict_one = predict_one_kernel
+    update_at = update_at_kernel
+    predict_one_at = predict_one_at_kernel
 
 
 # Input dimensions up to this get their own compiled update (one compile per n, then cached

@@ -86,6 +86,8 @@ from .parameters import (
 INITIAL_CAPACITY = 16
 _FLOAT64 = np.dtype(np.float64)  # the native-order float64 dtype (a singleton)
 _UNIT_STRIDE = (_FLOAT64.itemsize,)
+_NDARRAY = np.ndarray  # (module constants: one lookup less in the one-sample fast paths)
+_empty = np.empty
 _NAN = np.nan  # predict()'s default fill_value (its fast path tests for this object)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
 # times the batch length for partial_fit). partial_fit forks once per batch, each thread
@@ -321,6 +323,9 @@ class LWPR:
         cap = int(self._ibuf[0, I_CAP])
         self._scr = np.zeros((self._n_out, int(K.scratch_size(self._n_in, cap))))
         self._ybuf = np.zeros(1)
+        # the buffers' addresses, for the one-sample fast paths (every change of fbuf,
+        # ibuf or hp is followed by this call)
+        self._addr = K.buffer_addresses(self._fbuf, self._ibuf, self._hp, self._scr)
 
     def _init_runtime(self) -> None:
         """What a model holds besides its state and buffers (not saved, not copied)."""
@@ -407,17 +412,17 @@ class LWPR:
         # comparisons) go to the kernel as they are. It refuses (changing nothing) a sample
         # that is not finite or a model at capacity: the checked path below then raises or
         # grows, and calls it again
-        if (type(x) is np.ndarray and type(y) is np.ndarray and x.dtype is _FLOAT64
+        if (type(x) is _NDARRAY and type(y) is _NDARRAY and x.dtype is _FLOAT64
                 and y.dtype is _FLOAT64 and x.shape == self._x_shape
                 and y.shape == self._y1_shape and x.strides == _UNIT_STRIDE):  # fmt: skip
             # (y of shape (1,): its one element is contiguous whatever its stride)
-            out = np.empty(1)
+            out = _empty(1)
             f = self._update1
             if f is None:  # (the compiled update for the types of these arrays, once)
-                f = self._update1 = K.compiled_entry(
-                    self._entry.update, (self._fbuf, self._ibuf, self._hp, out, out, out,
-                                         self._scr))  # fmt: skip
-            if f(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr) == 0:
+                f = self._update1 = K.compiled_entry(self._entry.update_at, (0, 0, 0, 0, 0,
+                                                                              out, out, out))  # fmt: skip
+            a = self._addr
+            if f(a[0], a[1], a[2], a[3], a[4], x, y, out) == 0:
                 return out
         return self._update_checked(x, y)
 
@@ -531,17 +536,17 @@ class LWPR:
         # a float cutoff in [0, 1] and the other options at their defaults go straight to
         # the compiled one-sample kernel (it refuses non-finite x; the checks below then
         # raise as for any input)
-        if (type(X) is np.ndarray and X.dtype is _FLOAT64 and X.shape == self._x_shape
+        if (type(X) is _NDARRAY and X.dtype is _FLOAT64 and X.shape == self._x_shape
                 and X.strides == _UNIT_STRIDE and type(cutoff) is float and 0.0 <= cutoff <= 1.0
                 and return_conf is False and return_max_w is False
                 and fill_value is _NAN):  # fmt: skip
-            y = np.empty(self._n_out)
+            y = _empty(self._n_out)
             f = self._predict1
             if f is None:  # (the compiled one-sample prediction for these types, once)
-                f = self._predict1 = K.compiled_entry(
-                    self._entry.predict_one, (self._fbuf, self._ibuf, self._hp, y, cutoff, y,
-                                              self._scr))  # fmt: skip
-            if f(self._fbuf, self._ibuf, self._hp, X, cutoff, y, self._scr):
+                f = self._predict1 = K.compiled_entry(self._entry.predict_one_at,
+                                                      (0, 0, 0, 0, 0, y, cutoff, y))  # fmt: skip
+            a = self._addr
+            if f(a[0], a[1], a[2], a[3], a[4], X, cutoff, y):
                 return y
         if not (type(cutoff) is float and 0.0 <= cutoff <= 1.0):
             cutoff = check_real("cutoff", cutoff, low=0.0, high=1.0, low_open=False)
