@@ -1512,7 +1512,7 @@ def partial_fit_kernel_par(fbuf, ibuf, hp, X, Y, out, progress, scr):
 _f8_1 = types.float64[::1]
 _f8_2 = types.float64[:, ::1]
 UPDATE_SIGNATURE = types.int64(_f8_2, types.int64[:, ::1], _f8_1, _f8_1, _f8_1, _f8_1, _f8_2)
-"""Signature of ``Specialised(n).update_entry``: :func:`update_kernel` on C-contiguous arrays,
+"""Signature of :func:`update_entry`: :func:`update_kernel` on C-contiguous arrays,
 compiled eagerly so that other files' kernels can call it as a first-class function (numba
 caches a kernel with copies of the kernels it calls directly, keyed on its own file only:
 through the pointer, LWPR's code stays in this file's cache, invalidated with this file)."""
@@ -1521,7 +1521,7 @@ PREDICT_SIGNATURE = types.none(_f8_2, types.int64[:, ::1], _f8_1, _f8_2, types.f
 """Signature of :func:`predict_entry`."""
 PREDICT_ONE_SIGNATURE = types.boolean(_f8_2, types.int64[:, ::1], _f8_1, _f8_1, types.float64,
                                       _f8_1, _f8_2)  # fmt: skip
-"""Signature of ``predict_one_entry_for(n)``: ``(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok``."""
+"""Signature of :func:`predict_one_entry`: ``(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok``."""
 
 
 @njit(cache=True)
@@ -1935,34 +1935,39 @@ def predict_entry(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf):
     predict_kernel(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf)
 
 
+# The input dimensions of the arm's inverse models (q_d, q̇_d, q̈_d and the force F: 8; without
+# F: 6), for which the loop's entries below run code with n a compile-time constant (the
+# protocol's learning ~20% faster); other n run the generic code. The entries branch on n read
+# from hp inside one function: closures specialised per n under one explicit signature were
+# mixed up by numba between models of two input dimensions in one process (a fresh clone's
+# suite: the 8-input reproduction ran the 6-input ablation's code).
+_N8 = (0, 0, 0, 0, 0, 0, 0, 0)
+_N6 = (0, 0, 0, 0, 0, 0)
+
+
 @njit(PREDICT_ONE_SIGNATURE, cache=True)
 def predict_one_entry(fbuf, ibuf, hp, x, cutoff, y, scr):
     """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok``: one sample's prediction as
     :func:`predict_kernel` computes it (NaN where no RF is active; False and nothing written
     for a non-finite x) without allocating, compiled with ``PREDICT_ONE_SIGNATURE`` for other
     files' kernels to call as a first-class function. It uses the model's scratch, as an
-    update does: not for two calls at once on one model. One function for every n_in (n read
-    from hp): closures specialised per n with this one signature were mixed up by numba's
-    cache when models of two input dimensions ran in one process."""
-    return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, int(hp[HP_N_IN]))
-
-
-def predict_one_entry_for(n: int):
-    """The one-sample prediction entry (:func:`predict_one_entry`) for models with n inputs."""
-    return predict_one_entry
+    update does: not for two calls at once on one model. One function for every n_in (see
+    ``_N8``)."""
+    n = int(hp[HP_N_IN])
+    if n == 8:
+        return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, _N8)
+    if n == 6:
+        return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, _N6)
+    return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, n)
 
 
 @njit(UPDATE_SIGNATURE, cache=True)
 def update_entry(fbuf, ibuf, hp, x, y, out, scr):
-    """:func:`update_kernel` (n read from hp) with ``UPDATE_SIGNATURE``, for other files'
-    kernels to call as a first-class function. One function for every n_in: closures
-    specialised per n under one explicit signature were mixed up by numba between models of
-    two input dimensions in one process (a fresh clone's suite: the 8-input reproduction ran
-    the 6-input ablation's code)."""
-    return update_kernel(fbuf, ibuf, hp, x, y, out, scr)
-
-
-def update_entry_for(n: int):
-    """``update(fbuf, ibuf, hp, x, y, out, scr) -> code`` for models with n inputs
-    (:func:`update_entry`); the same arithmetic as ``entry_points(n).update``."""
-    return update_entry
+    """:func:`update_kernel` with ``UPDATE_SIGNATURE``, for other files' kernels to call as a
+    first-class function. One function for every n_in (see ``_N8``)."""
+    n = int(hp[HP_N_IN])
+    if n == 8:
+        return _update_serial(fbuf, ibuf, hp, x, y, out, scr, _N8)
+    if n == 6:
+        return _update_serial(fbuf, ibuf, hp, x, y, out, scr, _N6)
+    return _update_serial(fbuf, ibuf, hp, x, y, out, scr, n)

@@ -343,9 +343,8 @@ class LWPR:
     def kernels(self) -> LWPRKernels:
         """The compiled update and prediction of this model and the arrays they work on
         ``(fbuf, ibuf, hp, scr)``; see :class:`LWPRKernels`."""
-        return LWPRKernels(K.update_entry_for(self._n_in), K.predict_entry,
-                           self._kernel_state(), self._grow_for_kernels,
-                           K.predict_one_entry_for(self._n_in))
+        return LWPRKernels(K.update_entry, K.predict_entry, self._kernel_state(),
+                           self._grow_for_kernels, K.predict_one_entry)
 
     def _kernel_state(self) -> tuple:
         return (self._fbuf, self._ibuf, self._hp, self._scr)
