@@ -90,3 +90,34 @@ def test_compiled_path_equals_python_path_bit_for_bit(arch):
     key = (float(rc[0].tau_ff[700, 0]), float(rc[0].tau_ff[1499, 1]),
            float(np.abs(rc[2].tau_ff).sum()))
     assert key == PINNED[arch]
+
+
+def test_lwpr_with_and_without_the_force_alternating_in_one_process():
+    """The 8-input model and the 6-input ablation, run compiled one after the other in one
+    process, each give the records of its own per-step Python path: the loop's LWPR entries
+    run code specialised per input dimension, and each model gets its own."""
+    cfg = load_compare_config()
+    setup = build_setup(cfg.protocol, 0)
+    traj = ou_desired(cfg.protocol, DURATION, np.random.default_rng(0))
+    plant = make_plant(cfg.protocol, setup.arm, setup.objects[2])
+    ctrl = setup.base.scaled(4.0)
+
+    def run(arch, compiled):
+        model = make_model(arch, cfg, 0)
+        model.start_session(run_movement(plant, traj, ctrl, None).x)
+        return [run_movement(plant, traj, ctrl, model, learn=learn, compiled_ok=compiled)
+                for learn in (True, False)]  # fmt: skip
+
+    sizes = {}
+    for arch in ("lwpr", "lwpr_no_force", "lwpr", "lwpr_no_force"):
+        compiled = run(arch, True)
+        python = run(arch, False)
+        for a, b in zip(compiled, python, strict=True):
+            for key in ("q", "p", "F", "tau_ff", "tau_fb", "x"):
+                np.testing.assert_array_equal(getattr(a, key), getattr(b, key),
+                                              err_msg=f"{arch}: {key}")  # fmt: skip
+        assert np.abs(compiled[1].tau_ff).sum() > 0.0  # the model learned something
+        sizes.setdefault(arch, []).append(float(np.abs(compiled[1].tau_ff).sum()))
+    assert sizes["lwpr"][0] == sizes["lwpr"][1]
+    assert sizes["lwpr_no_force"][0] == sizes["lwpr_no_force"][1]
+    assert sizes["lwpr"][0] != sizes["lwpr_no_force"][0]
