@@ -313,3 +313,22 @@ def test_a_diverging_step_raises_plant_diverged_and_changes_nothing():
     np.testing.assert_array_equal(plant.state, before[0])
     np.testing.assert_array_equal(plant.interaction_force, before[1])
     assert plant.time == before[2] == info.value.time
+
+
+def test_advance_takes_over_steps_with_the_clock_of_step():
+    """A movement integrated outside step() and handed over with advance() leaves the plant
+    exactly as the same number of step() calls, its clock included (one addition of dt per
+    step, with its rounding)."""
+    a = Plant(ARM, CurlField(20.0), dt=1e-3)
+    b = Plant(ARM, CurlField(20.0), dt=1e-3)
+    for p in (a, b):
+        p.reset(Q0, (0.5, -0.2))
+    tau = np.array([0.3, -0.1])
+    for _ in range(2345):
+        a.step(tau)
+    meas = np.concatenate([a.hand_position, a.hand_velocity, a.hand_acceleration,
+                           a.interaction_force])  # fmt: skip
+    b.advance(a.state, meas, tau, 2345)
+    assert b.time == a.time
+    assert b.time != 2345 * 1e-3  # (the rounding of 2345 additions, not of one product)
+    np.testing.assert_array_equal(b.state, a.state)

@@ -182,6 +182,15 @@ def hand_measurements_entry(arm, state, tau0, tau1, par, M, B, K, rest, out):
 
 
 @njit(cache=True)
+def _clock_after(t, dt, n_steps):
+    """t + dt added n_steps times, one addition at a time: the clock of n_steps calls of
+    ``Plant.step`` with their rounding [s]."""
+    for _ in range(n_steps):
+        t += dt
+    return t
+
+
+@njit(cache=True)
 def plant_rollout(
     arm, state, taus, dt, arm_params, env_M, env_B, env_K, env_rest, method_id, substeps, states_out, out
 ):
@@ -403,8 +412,7 @@ class Plant:
         self._state[:] = st
         self._out[:] = me
         self._tau[:] = ta
-        for _ in range(n_steps):  # the same rounding as n_steps calls of step()
-            self._time += self.dt
+        self._time = _clock_after(self._time, self.dt, n_steps)
 
     def step(self, tau: Any) -> None:
         """Advance by dt with the joint torques tau [N·m] (2,) held constant (zero-order hold).
