@@ -1385,14 +1385,24 @@ def _buffers_at(fa, ia, ha, sa, fl, nd):
     return fbuf, ibuf, hpa, scr
 
 
-def buffer_addresses(fbuf, ibuf, hp, scr) -> tuple:
-    """The data addresses of a model's C-contiguous buffers and fbuf's row length, for the
-    one-sample entry points ``update_at`` and ``predict_one_at`` (a numba call unboxes an
-    array in ~50 ns, an integer in ~10): valid while these arrays are the model's."""
+def buffer_addresses(fbuf, ibuf, hp, scr) -> np.ndarray:
+    """The data addresses of a model's C-contiguous buffers and fbuf's row length, as an
+    int64 array (5,) whose own address the one-sample entry points ``update_at`` and
+    ``predict_one_at`` take (a numba call unboxes an array in ~50 ns, an integer in ~10):
+    valid while these arrays are the model's and the returned array is alive."""
     for a in (fbuf, ibuf, hp, scr):
         if not a.flags.c_contiguous:
             raise ValueError("the model's buffers must be C-contiguous")
-    return (fbuf.ctypes.data, ibuf.ctypes.data, hp.ctypes.data, scr.ctypes.data, fbuf.shape[1])
+    return np.array([fbuf.ctypes.data, ibuf.ctypes.data, hp.ctypes.data, scr.ctypes.data,
+                     fbuf.shape[1]], dtype=np.int64)  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def _model_at(pa, nd):
+    """The model's buffers (fbuf, ibuf, hp, scr) from the address of its
+    :func:`buffer_addresses` array."""
+    p = _i8_at(pa)
+    return _buffers_at(p[0], p[1], p[2], p[3], p[4], nd)
 
 
 @njit(cache=True)
@@ -1720,17 +1730,16 @@ def predict_one_kernel(fbuf, ibuf, hp, x, cutoff, y, scr):
 
 
 @njit(cache=True)
-def update_at_kernel(fa, ia, ha, sa, fl, x, y, out):
-    """:func:`update_kernel` on the buffers at the addresses fa, ia, ha, sa (fbuf, ibuf, hp,
-    scr; fbuf's rows fl long; see :func:`buffer_addresses`)."""
-    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, int(_f8_at(ha)[HP_N_IN]))
+def update_at_kernel(pa, x, y, out):
+    """:func:`update_kernel` on the model whose :func:`buffer_addresses` array is at pa."""
+    fbuf, ibuf, hp, scr = _model_at(pa, int(_f8_at(_i8_at(pa)[2])[HP_N_IN]))
     return _update_serial(fbuf, ibuf, hp, x, y, out, scr, int(hp[HP_N_IN]))
 
 
 @njit(cache=True)
-def predict_one_at_kernel(fa, ia, ha, sa, fl, x, cutoff, y):
-    """:func:`predict_one_kernel` on the buffers at the addresses fa, ia, ha, sa (rows fl)."""
-    fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, int(_f8_at(ha)[HP_N_IN]))
+def predict_one_at_kernel(pa, x, cutoff, y):
+    """:func:`predict_one_kernel` on the model whose :func:`buffer_addresses` array is at pa."""
+    fbuf, ibuf, hp, scr = _model_at(pa, int(_f8_at(_i8_at(pa)[2])[HP_N_IN]))
     return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, int(hp[HP_N_IN]))
 
 
@@ -1774,13 +1783,13 @@ class Specialised:
             return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
 
         @njit(cache=True)
-        def update_at(fa, ia, ha, sa, fl, x, y, out):
-            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, nd)
+        def update_at(pa, x, y, out):
+            fbuf, ibuf, hp, scr = _model_at(pa, nd)
             return _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd)
 
         @njit(cache=True)
-        def predict_one_at(fa, ia, ha, sa, fl, x, cutoff, y):
-            fbuf, ibuf, hp, scr = _buffers_at(fa, ia, ha, sa, fl, nd)
+        def predict_one_at(pa, x, cutoff, y):
+            fbuf, ibuf, hp, scr = _model_at(pa, nd)
             return _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd)
 
         self.n = n

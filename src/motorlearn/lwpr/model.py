@@ -324,8 +324,9 @@ class LWPR:
         self._scr = np.zeros((self._n_out, int(K.scratch_size(self._n_in, cap))))
         self._ybuf = np.zeros(1)
         # the buffers' addresses, for the one-sample fast paths (every change of fbuf,
-        # ibuf or hp is followed by this call)
-        self._addr = K.buffer_addresses(self._fbuf, self._ibuf, self._hp, self._scr)
+        # ibuf or hp is followed by this call): an array kept here, passed by its address
+        self._addr_buf = K.buffer_addresses(self._fbuf, self._ibuf, self._hp, self._scr)
+        self._addr = int(self._addr_buf.ctypes.data)
 
     def _init_runtime(self) -> None:
         """What a model holds besides its state and buffers (not saved, not copied)."""
@@ -418,10 +419,8 @@ class LWPR:
             out = _empty(1)
             f = self._update1
             if f is None:  # (the compiled update for the types of these arrays, once)
-                f = self._update1 = K.compiled_entry(self._entry.update_at, (0, 0, 0, 0, 0,
-                                                                              out, out, out))  # fmt: skip
-            a = self._addr
-            if f(a[0], a[1], a[2], a[3], a[4], x, y, out) == 0:
+                f = self._update1 = K.compiled_entry(self._entry.update_at, (0, out, out, out))
+            if f(self._addr, x, y, out) == 0:
                 return out
         return self._update_checked(x, y)
 
@@ -543,9 +542,8 @@ class LWPR:
             f = self._predict1
             if f is None:  # (the compiled one-sample prediction for these types, once)
                 f = self._predict1 = K.compiled_entry(self._entry.predict_one_at,
-                                                      (0, 0, 0, 0, 0, y, cutoff, y))  # fmt: skip
-            a = self._addr
-            if f(a[0], a[1], a[2], a[3], a[4], X, cutoff, y):
+                                                      (0, y, cutoff, y))  # fmt: skip
+            if f(self._addr, X, cutoff, y):
                 return y
         if not (type(cutoff) is float and 0.0 <= cutoff <= 1.0):
             cutoff = check_real("cutoff", cutoff, low=0.0, high=1.0, low_open=False)
