@@ -233,3 +233,53 @@ def test_pd_alone_is_the_python_loop_of_plant_steps(setup):
         t = pd.torque(q_d[i], qd_d[i], b.q, b.qd)
         np.testing.assert_array_equal(rec.tau_fb[i], t)
         b.step(t)
+
+
+def test_loop_call_types_are_numbas_and_their_table_stays_bounded(setup, monkeypatch):
+    """The compiled loop is called through its compiled version for numba's own types of the
+    arguments (memoised for the tuples of functions): the memoised types equal numba.typeof's,
+    the compiled version is found once compiled, and repeated movements add nothing to the
+    table."""
+    from numba import typeof
+
+    import motorlearn.loop.run as run_mod
+
+    arm, tr, pd = setup
+    plant = Plant(arm, MassSpringDamper(1.0, 0.0, 0.0), dt=0.001)
+    model = _lwpr_model()
+    seen = []
+    real = run_mod._call_loop
+
+    def spy(body, args):
+        mine = tuple(run_mod._arg_type(a) for a in args)
+        seen.append((mine == tuple(typeof(a) for a in args), mine in body.overloads))
+        return real(body, args)
+
+    monkeypatch.setattr(run_mod, "_call_loop", spy)
+    model.start_session(run_movement(plant, tr, pd, None).x)
+    run_movement(plant, tr, pd, model, learn=True)
+    size = len(run_mod._FN_TYPES)
+    for learn in (True, False, True):
+        run_movement(plant, tr, pd, model, learn=learn)
+    run_movement(plant, tr, pd, None)
+    assert all(same for same, _ in seen)
+    assert all(found for _, found in seen[2:])
+    assert len(run_mod._FN_TYPES) == size
+
+
+def test_joint_trajectory_memo_is_per_arm_geometry(setup):
+    """A trajectory run again reuses its inverse kinematics, bit for bit, and an arm of
+    another geometry on the same trajectory gets its own."""
+    from motorlearn.arm import ArmParameters
+
+    arm, tr, pd = setup
+    other = TwoLinkArm(ArmParameters(l1=0.36, l2=0.34, lc1=0.16, lc2=0.2, m1=1.9, m2=1.6,
+                                     I1=0.06, I2=0.05))  # fmt: skip
+    a = run_movement(Plant(arm, NullField(), dt=0.001), tr, pd)
+    b = run_movement(Plant(other, NullField(), dt=0.001), tr, pd)
+    c = run_movement(Plant(arm, NullField(), dt=0.001), tr, pd)
+    np.testing.assert_array_equal(a.q_d, np.asarray(arm.joint_trajectory(
+        tr.position, tr.velocity, tr.acceleration)[0]))  # fmt: skip
+    assert not np.array_equal(a.q_d, b.q_d)
+    np.testing.assert_array_equal(a.q_d, c.q_d)
+    np.testing.assert_array_equal(a.q, c.q)

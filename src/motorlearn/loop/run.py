@@ -29,11 +29,15 @@ plant state is not finite (the plant is then left where the movement started).
 
 from __future__ import annotations
 
+import threading
 import warnings
+import weakref
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numba import typeof
+from numba.core import types as nbtypes
 
 from motorlearn.environment.base import Environment
 from motorlearn.errors import PlantDiverged
@@ -50,6 +54,7 @@ from motorlearn.learning.fel import FeedbackErrorLearning
 from motorlearn.learning.interface import InverseModel, Step
 from motorlearn.loop import kernel as _k
 from motorlearn.loop.record import MovementRecord, desired_record
+from motorlearn.trajectory.base import DesiredTrajectory
 
 __all__ = ["MovementRecord", "run_movement"]
 
@@ -57,6 +62,82 @@ __all__ = ["MovementRecord", "run_movement"]
 # experimental whenever it types a call; said once here rather than per movement, because
 # warnings.catch_warnings() is not thread-safe and movements run on several threads
 warnings.filterwarnings("ignore", message="First-class function type", module="numba")
+
+
+# The joint trajectory of a DesiredTrajectory (its arrays are read-only, so it cannot change)
+# per arm geometry, kept while the trajectory lives: the protocols run each trajectory many
+# times (inverse kinematics of a 20 s movement: ~1.7 ms, 1.6% of a learning movement)
+_JOINT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_JOINT_LOCK = threading.Lock()
+
+
+def _joint_trajectory(arm: Any, trajectory: Any, p_d: np.ndarray, v_d: np.ndarray,
+                      a_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(q_d, q̇_d) of the desired Cartesian trajectory (``arm.joint_trajectory``), from the
+    memo when ``trajectory`` is a DesiredTrajectory already run with this arm geometry."""
+    if type(trajectory) is not DesiredTrajectory or not hasattr(arm, "params_array"):
+        q_d, qd_d, _ = arm.joint_trajectory(p_d, v_d, a_d)
+        return np.ascontiguousarray(q_d, dtype=float), np.ascontiguousarray(qd_d, dtype=float)
+    key = (arm.params_array().tobytes(), int(arm.elbow_sign))
+    with _JOINT_LOCK:
+        hit = _JOINT.get(trajectory, {}).get(key)
+    if hit is None:
+        q_d, qd_d, _ = arm.joint_trajectory(p_d, v_d, a_d)
+        # (kept writable: the kernels take C-contiguous float64 arrays; they only read them,
+        # and no one else is given them)
+        hit = (np.ascontiguousarray(q_d, dtype=float), np.ascontiguousarray(qd_d, dtype=float))
+        with _JOINT_LOCK:
+            _JOINT.setdefault(trajectory, {})[key] = hit
+    return hit
+
+
+# numba's types of the loop's arguments that are tuples of functions (the learner's kernels,
+# the plant's, the function entries of a learner's state), keyed by the identities of the
+# functions they hold: typing them is most of the ~1 ms numba's dispatcher spends per call.
+# The functions are kept in the table, so an id in a key is not reused while it is there.
+_FN_TYPES: dict[tuple, tuple[list, Any]] = {}
+
+
+def _fn_key(x: Any, keep: list) -> Any:
+    """A key of a tuple holding no array (nested tuples and functions) by the identities of
+    its leaves, which are appended to ``keep``; None if it holds an array."""
+    if type(x) is tuple:
+        parts = []
+        for e in x:
+            k = _fn_key(e, keep)
+            if k is None:
+                return None
+            parts.append(k)
+        return tuple(parts)
+    if isinstance(x, np.ndarray):
+        return None
+    keep.append(x)
+    return id(x)
+
+
+def _arg_type(x: Any) -> Any:
+    """numba's type of one argument of the loop kernel (``numba.typeof``, memoised for
+    tuples of functions)."""
+    if type(x) is not tuple:
+        return typeof(x)
+    keep: list = []
+    key = _fn_key(x, keep)
+    if key is None:  # (a learner's state: arrays and tuples of functions)
+        return nbtypes.BaseTuple.from_types([_arg_type(e) for e in x])
+    hit = _FN_TYPES.get(key)
+    if hit is None:
+        hit = _FN_TYPES[key] = (keep, typeof(x))
+    return hit[1]
+
+
+def _call_loop(body: Any, args: tuple) -> tuple[int, int]:
+    """``body(*args)`` for the compiled loop without numba's per-call typing of the function
+    tuples: the compiled version for these argument types is called directly (compiled or
+    loaded on first use by the dispatcher itself)."""
+    cres = body.overloads.get(tuple(_arg_type(a) for a in args))
+    if cres is None:  # (not compiled yet, or typed otherwise by numba: its dispatcher)
+        return body(*args)
+    return cres.entry_point(*args)
 
 
 def _schedule(environment_schedule: Sequence[tuple[float, Any]] | None, t: np.ndarray):
@@ -168,9 +249,7 @@ def run_movement(
     if not (np.isfinite(delay_f) and delay_f >= 0.0):
         raise ValueError(f"force_delay: must be a finite number >= 0 [s], got {force_delay!r}")
 
-    q_d, qd_d, _ = plant.arm.joint_trajectory(p_d, v_d, a_d)
-    q_d = np.ascontiguousarray(q_d, dtype=float)
-    qd_d = np.ascontiguousarray(qd_d, dtype=float)
+    q_d, qd_d = _joint_trajectory(plant.arm, trajectory, p_d, v_d, a_d)
     if len(envs) and switch_idx[0] == 0:
         plant.environment = envs[0]
     if reset:
@@ -229,14 +308,15 @@ def run_movement(
     diag = np.zeros(k)
     n_updates = np.zeros(1, dtype=np.int64)
     i = 0
+    call = _call_loop if compiled is not None else (lambda f, a: f(*a))
     while True:
-        i, code = body(
+        i, code = call(body, (
             i, *kernels, lstate, _k.PLANT_KERNELS, model is not None, bool(learn), period, alpha, n_delay,
             state, meas, tau_hold, arm_params, env_M, env_B, env_K, env_rest, env_at,
             int(plant.method_id), int(plant.substeps), dt, Kp, Kd, q_d, qd_d, rec.x, f_filt,
             steps, prev_ff, tau_prev, target, ff, diag, n_updates, rec.q, rec.qd, rec.p,
             rec.v, rec.a, rec.F, rec.tau_ff, rec.tau_fb, rec.diagnostics,
-        )
+        ))
         if code == _k.GROW:
             lstate = compiled.grow()  # type: ignore[union-attr]
             continue
