@@ -243,6 +243,7 @@ KNOWN = {
         ("_predict_one", ("field_bases", "field_strides")),
         ("_predict_rows", ("field_bases", "field_strides")),
         ("jacobian_kernel", ("field_bases", "field_strides")),
+        ("mirror_rebuild", ("field_bases", "field_strides")),
         ("rf_move", ("field_bases", "field_strides", "rf_offsets")),
         ("submodel_update", ("field_bases", "field_strides")),
     )

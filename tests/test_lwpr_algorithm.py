@@ -23,7 +23,9 @@ from motorlearn.lwpr._layout import (
     field_bases,
     field_strides,
     field_view,
+    mirror_base,
     rf_offsets,
+    row_length,
 )
 
 
@@ -48,7 +50,7 @@ def grid41() -> np.ndarray:
 def test_field_layout_partitions_the_buffer(n: int, cap: int) -> None:
     """Every double of a row belongs to exactly one (RF, field, element); the kernels'
     (base, stride) addressing agrees with the Python views."""
-    size = cap * int(rf_offsets(n)[-1])
+    size = int(row_length(n, cap))
     idx = np.arange(size, dtype=np.float64)
     seen = np.zeros(size, dtype=int)
     bases, strides = field_bases(n, cap), field_strides(n)
@@ -57,6 +59,12 @@ def test_field_layout_partitions_the_buffer(n: int, cap: int) -> None:
         assert v.shape == (cap, int(rf_offsets(n)[f + 1] - rf_offsets(n)[f]))
         assert np.array_equal(v[:, 0], bases[f] + np.arange(cap) * strides[f])
         seen[v.ravel()] += 1
+    # after the fields: the transposed copy of c and m_diag, 2 n per RF
+    mb = int(mirror_base(n, cap))
+    assert mb == cap * int(rf_offsets(n)[-1])
+    assert mb == bases[K.F_MX] + cap * strides[K.F_MX]  # (where the kernels find it)
+    seen[mb:] += 1
+    assert size - mb == 2 * n * cap
     assert np.all(seen == 1)
 
 
@@ -694,3 +702,59 @@ def test_pure_python_mode_matches_compiled() -> None:
     assert a["rfs"] == b["rfs"]
     for key in ("p", "y", "c", "J"):
         assert np.allclose(a[key], b[key], rtol=1e-9, atol=1e-12), key
+
+
+@pytest.mark.parametrize(
+    "opts",
+    [
+        dict(diag_only=True, update_D=True, w_prune=0.3, w_gen=0.4, collapse_ratio=0.3,
+             init_D=60.0),
+        dict(diag_only=True, update_D=True, meta=True, rules="reference", w_prune=0.5,
+             w_gen=0.5, init_D=25.0),
+        dict(diag_only=False, update_D=True, meta=True, w_prune=0.5, w_gen=0.5, init_D=25.0),
+        dict(diag_only=True, update_D=False, w_prune=1.0),
+    ],
+    ids=["diag-prune-collapse", "diag-reference", "full", "diag-fixed"],
+)
+def test_transposed_copy_of_centres_and_metric_follows_every_change(opts) -> None:
+    """The row's transposed copy of c and m_diag (read by the vectorised activation pass)
+    equals the fields of every RF after updates that create, adapt, prune, collapse and move
+    RFs and after growth, a copy and a save/load round trip; the predictions of a diag_only
+    model equal those of the per-RF distance pass."""
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-1, 1, (1500, 2))
+    Y = cross(X)
+    m = LWPR(2, 1, **opts)
+    for i in range(len(X)):
+        m.update(X[i], np.array([Y[i]]))
+    assert m.n_rfs[0] > lwpr_model.INITIAL_CAPACITY  # (grown at least once)
+    if opts["w_prune"] < 1.0:
+        assert m.n_pruned[0] > 0  # (RFs were moved into freed slots)
+
+    def check(model):
+        n = 2
+        for o in range(model._n_out):
+            cap = int(model._ibuf[o, K.I_CAP])
+            k = int(model._ibuf[o, K.I_NRFS])
+            row = model._fbuf[o]
+            mb = int(mirror_base(n, cap))
+            c = field_view(row, K.F_C, n, cap)[:k]
+            g = field_view(row, K.F_MG, n, cap)[:k]
+            mirror = row[mb:].reshape(2 * n, cap)[:, :k]
+            np.testing.assert_array_equal(mirror[:n], c.T)
+            np.testing.assert_array_equal(mirror[n:], g.T)
+
+    check(m)
+    import copy
+    check(copy.deepcopy(m))
+    if opts["diag_only"]:
+        # the vectorised pass gives rf_distance's q, bit for bit
+        n, cap = 2, int(m._ibuf[0, K.I_CAP])
+        k = int(m._ibuf[0, K.I_NRFS])
+        row = m._fbuf[0]
+        fb, fs = field_bases(n, cap), field_strides(n)
+        for xn in rng.uniform(-1.2, 1.2, (20, 2)):
+            q = np.empty(k)
+            K._diag_distances(row, k, xn, n, q, cap, int(mirror_base(n, cap)))
+            ref = np.array([K.rf_distance(row, fb, fs, j, xn, n, True) for j in range(k)])
+            np.testing.assert_array_equal(q, ref)

@@ -320,25 +320,98 @@ def rf_distance(row, fb, fs, k, xn, nd, diag_only):
 
 
 @njit(cache=True)
-def active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, q, idx):
-    """The RFs k < K with q_k = (x-c_k)ᵀ D_k (x-c_k) < qlim (:func:`rf_distance`'s arithmetic),
-    in index order: q[j], idx[j] for j < m; returns (m, smallest q_k).
+def active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, q, idx, cap, want_min):
+    """q[k] = (x-c_k)ᵀ D_k (x-c_k) for every k < K (:func:`rf_distance`'s arithmetic) and the
+    RFs with q_k < qlim in index order, idx[j] for j < m; returns (m, smallest q_k) (with
+    diag_only the smallest q_k only if ``want_min``, else inf). ``q`` holds K values.
 
     The activation pass of the prediction as a loop of its own (inlined into the loop body
     that also holds the RF's prediction and confidence, the compiler optimised it far less
     well: 8-D, diag_only, ~5,000 RFs: 30 ns per RF there, 9 ns with this loop); the list is
     built without a branch (every q is written, the count advances only for an active RF),
-    so that the pass over the active RFs after it has no unpredictable branch either.
+    so that the pass over the active RFs after it has no unpredictable branch either. With
+    diag_only, :func:`_diag_distances` computes the q_k first.
     """
-    m = 0
     qmin = np.inf
+    if diag_only:
+        _diag_distances(row, K, xn, nd, q, cap, _mirror_at(fb, fs, cap))
+        pq = raw(q)
+        pi = raw(idx)
+        um = U(0)
+        if want_min:
+            for k in range(K):
+                qk = q[k]
+                qmin = qk if qk < qmin else qmin
+        for k in range(U(K)):
+            pi[um] = k
+            um += U(1) if pq[k] < qlim else U(0)
+        return int(um), qmin
+    m = 0
     for k in range(K):
         qk = rf_distance(row, fb, fs, k, xn, nd, diag_only)
-        q[m] = qk
+        q[k] = qk
         idx[m] = k
         m += 1 if qk < qlim else 0
         qmin = qk if qk < qmin else qmin
     return m, qmin
+
+
+@njit(cache=True)
+def _diag_distances(row, K, xn, nd, q, cap, mb):
+    """q[k] = Σ_i (m_ii (x_i - c_ki))² for k < K (diag_only), each sum in :func:`rf_distance`'s
+    order, from the transposed copy of c and m_diag (``_layout.mirror_base``): one loop over
+    the RFs per input, which the compiler vectorises across RFs (the order of each RF's sum is
+    unchanged, so the q are bit-identical). ``mb``: the copy's start (:func:`_mirror_at`)."""
+    n = dim(nd)
+    pr = raw(row)
+    pq = raw(q)
+    uK = U(K)
+    ucap = U(cap)
+    mb = U(mb)
+    bg = mb + U(n) * ucap
+    x0 = xn[0]
+    for k in range(uK):
+        t = pr[bg + k] * (x0 - pr[mb + k])
+        pq[k] = t * t  # (= 0.0 + t², the first step of rf_distance's sum)
+    for i in range(1, n):
+        xi = xn[i]
+        bci = mb + U(i) * ucap
+        bgi = bg + U(i) * ucap
+        for k in range(uK):
+            t = pr[bgi + k] * (xi - pr[bci + k])
+            pq[k] += t * t
+
+
+@njit(cache=True, inline="always")
+def _mirror_at(fb, fs, cap):
+    """Start of the transposed copy of c and m_diag in a row: where the records end
+    (``_layout.mirror_base``, derived here from the field bases and strides)."""
+    return fb[F_MX] + cap * fs[F_MX]
+
+
+@njit(cache=True, inline="always")
+def mirror_sync(row, fb, fs, k, n, cap):
+    """Copy RF k's centre and m_diag into the transposed copy (``_layout.mirror_base``); every
+    kernel that writes either calls it."""
+    mb = _mirror_at(fb, fs, cap)
+    bc = fb[F_C] + k * fs[F_C]
+    bg = fb[F_MG] + k * fs[F_MG]
+    for i in range(n):
+        row[mb + i * cap + k] = row[bc + i]
+        row[mb + (n + i) * cap + k] = row[bg + i]
+
+
+@njit(cache=True)
+def mirror_rebuild(fbuf, ibuf, n):
+    """The transposed copy of c and m_diag of every RF, from the fields (after the buffers were
+    made or re-laid outside the kernels)."""
+    for o in range(fbuf.shape[0]):
+        cap = ibuf[o, I_CAP]
+        fb = field_bases(n, cap)
+        fs = field_strides(n)
+        row = fbuf[o]
+        for k in range(ibuf[o, I_NRFS]):
+            mirror_sync(row, fb, fs, k, n, cap)
 
 
 # --------------------------------------------------------------------------- derivatives
@@ -526,6 +599,7 @@ def rf_init(row, irow, fb, fs, k, xn, yn, n, tmpl, hp):
     row[fb[F_SECVC] + k * fs[F_SECVC]] = 0.0
     row[fb[F_SWC] + k * fs[F_SWC]] = 0.0
     row[fb[F_SSPC] + k * fs[F_SSPC]] = 0.0
+    mirror_sync(row, fb, fs, k, n, irow[I_CAP])
 
 
 @njit(cache=True)
@@ -541,6 +615,7 @@ def rf_move(row, irow, n, cap, src, dst):
         for t in range(size):
             row[a + dst * st + t] = row[a + src * st + t]
     irow[I_HEADER + dst] = irow[I_HEADER + src]
+    mirror_sync(row, fb, fs, dst, n, cap)
 
 
 # --------------------------------------------------------------------------- reference rules
@@ -1105,6 +1180,7 @@ def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws, ref):
         else:
             _metric_step(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, hw, W, E,
                          tm, nd, hp, ws, diag_only, meta)  # fmt: skip
+        mirror_sync(row, fb, fs, k, n, irow[I_CAP])
 
     # ---- 4. add a projection (ref. lwpr_x_check_add_projection)
     if R < n:
@@ -1560,10 +1636,11 @@ def _predict_rows(row, irow, xn_all, o, nd, cutoff, kind, diag_only, Y, CONF, MA
         wsum = 0.0
         ysum = 0.0
         m = 0
-        na, qmin = active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, qk, ik)
+        na, qmin = active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, qk, ik,
+                                     irow[I_CAP], True)  # fmt: skip
         for j in range(na):
             k = ik[j]
-            w = kernel_w(qk[j], kind)
+            w = kernel_w(qk[k], kind)
             if w > cutoff and row[ftr + k * fs[F_TRUST]] != 0.0:
                 R = irow[I_HEADER + k]
                 yp, sp = rf_predict(row, fb, fs, k, R, xn, nd, ws)
@@ -1706,12 +1783,13 @@ def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
         fb = field_bases(n, cap)
         fs = field_strides(n)
         ftr = fb[F_TRUST]
-        na, _ = active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, act[0], act[1])
+        na, _ = active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, act[0], act[1], cap,
+                                 False)  # fmt: skip
         wsum = 0.0
         ysum = 0.0
         for j in range(na):
             k = int(act[1, j])
-            w = kernel_w(act[0, j], kind)
+            w = kernel_w(act[0, k], kind)
             if w > cutoff and row[ftr + k * fs[F_TRUST]] != 0.0:
                 yp, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
                 ysum += w * yp

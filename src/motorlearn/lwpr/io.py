@@ -60,6 +60,7 @@ from ._layout import (
     hp_size,
     hp_slices,
     rf_offsets,
+    row_length,
 )
 
 FORMAT_KIND = "motorlearn.lwpr.LWPR"
@@ -102,7 +103,7 @@ def expand_arrays(fl: list, il: list, n_in: int, cap: int) -> tuple[np.ndarray, 
     """Inverse of :func:`compact_arrays` into buffers of capacity ``cap``."""
     offs = rf_offsets(n_in)
     n_out = len(fl)
-    fbuf = np.zeros((n_out, cap * int(offs[-1])))
+    fbuf = np.zeros((n_out, int(row_length(n_in, cap))))
     ibuf = np.zeros((n_out, I_HEADER + cap), dtype=np.int64)
     for o in range(n_out):
         K = int(il[o][I_NRFS])

@@ -62,7 +62,7 @@ from ._layout import (
     field_view,
     hp_size,
     hp_slices,
-    rf_offsets,
+    row_length,
 )
 from .parameters import (
     DEFAULTS,
@@ -310,8 +310,7 @@ class LWPR:
     # ------------------------------------------------------------------ storage
 
     def _alloc(self, cap: int) -> None:
-        total = int(rf_offsets(self._n_in)[-1])
-        self._fbuf = np.zeros((self._n_out, cap * total))
+        self._fbuf = np.zeros((self._n_out, int(row_length(self._n_in, cap))))
         self._ibuf = np.zeros((self._n_out, I_HEADER + cap), dtype=np.int64)
         self._ibuf[:, I_CAP] = cap
         self._alloc_scratch()
@@ -321,6 +320,8 @@ class LWPR:
         """Scratch of the kernels (activations, work vectors): owned here so that an
         update allocates nothing; not part of the state."""
         cap = int(self._ibuf[0, I_CAP])
+        # (the fields' transposed copy of c and m_diag, made again after every re-layout)
+        K.mirror_rebuild(self._fbuf, self._ibuf, self._n_in)
         self._scr = np.zeros((self._n_out, int(K.scratch_size(self._n_in, cap))))
         self._ybuf = np.zeros(1)
         # the buffers' addresses, for the one-sample fast paths (every change of fbuf,
@@ -359,7 +360,7 @@ class LWPR:
         n = self._n_in
         cap = int(self._ibuf[0, I_CAP])
         new = 2 * cap
-        fbuf = np.zeros((self._n_out, new * int(rf_offsets(n)[-1])))
+        fbuf = np.zeros((self._n_out, int(row_length(n, new))))
         for o in range(self._n_out):
             for f in range(N_FIELDS):
                 field_view(fbuf[o], f, n, new)[:cap] = field_view(self._fbuf[o], f, n, cap)
