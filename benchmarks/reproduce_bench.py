@@ -107,9 +107,9 @@ def main() -> None:
     run_sequential_protocol(tiny, LWPRInverseModel.from_config, progress=False)
 
     t0 = time.perf_counter()
-    threaded = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
-                                       threads=1)
-    on_thread = time.perf_counter() - t0
+    serial = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
+                                     threads=0)
+    in_order = time.perf_counter() - t0
     t0 = time.perf_counter()
     res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
                                   threads=EVALUATION_THREADS)
@@ -153,8 +153,8 @@ def main() -> None:
           f"{EVALUATION_THREADS}; warm JIT cache): {protocol:.1f} s wall (target <= 10 s); its "
           f"learning real-time factor {res.timing.real_time_factor['learning']:.0f}x "
           f"(target >= 200x)")
-    print(f"protocol with its evaluations on a second thread: {on_thread:.1f} s wall; learning "
-          f"{threaded.timing.real_time_factor['learning']:.0f}x")
+    print(f"protocol with every movement in order in one thread: {in_order:.1f} s wall; "
+          f"learning {serial.timing.real_time_factor['learning']:.0f}x")
     print(f"full reproduction with its figures and report: {full:.1f} s wall (target <= 15 s)")
     print(f"RFs at the end: {res.n_rfs}; movement for the loop benchmark: {sim_s:.0f} s, "
           f"object 3, {model.size()} RFs")
