@@ -58,5 +58,7 @@ def test_layering():
     # learners know the learner contract and their regressors, not the plant or the loop
     for pkg in ("learning", "lwpr", "mosaic"):
         assert not edges.get(pkg, set()) & {"simulation", "loop", "experiments", "cli"}, pkg
-    # the loop sits above the plant, the controller and the learners
-    assert edges["loop"] <= {"simulation", "control", "learning", "environment", "errors"}
+    # the loop sits above the plant, the controller and the learners (and the desired
+    # trajectories it follows)
+    assert edges["loop"] <= {"simulation", "control", "learning", "environment", "errors",
+                             "trajectory"}  # fmt: skip

@@ -683,8 +683,12 @@ m = LWPR(2, 2, init_D=25.0, diag_only=False, meta=True)
 p = m.partial_fit(X, Y)
 yp, conf = m.predict(X[:40], return_conf=True)
 _, J = m.predict_jacobian(X[0])
+m1 = LWPR(2, 1, init_D=25.0)  # the one-sample fast paths of update() and predict()
+u = [m1.update(X[i], Y[i, :1])[0] for i in range(150)]
+y1 = [m1.predict(X[i])[0] for i in range(20)]
 print(json.dumps({"p": np.nan_to_num(p).tolist(), "y": yp.tolist(), "c": conf.tolist(),
-                  "J": J.tolist(), "rfs": list(m.n_rfs)}))
+                  "J": J.tolist(), "rfs": list(m.n_rfs) + list(m1.n_rfs),
+                  "u": np.nan_to_num(u).tolist(), "y1": y1}))
 """
 
 
@@ -700,7 +704,7 @@ def test_pure_python_mode_matches_compiled() -> None:
 
     a, b = run(False), run(True)
     assert a["rfs"] == b["rfs"]
-    for key in ("p", "y", "c", "J"):
+    for key in ("p", "y", "c", "J", "u", "y1"):
         assert np.allclose(a[key], b[key], rtol=1e-9, atol=1e-12), key
 
 

@@ -134,7 +134,10 @@ def _call_loop(body: Any, args: tuple) -> tuple[int, int]:
     """``body(*args)`` for the compiled loop without numba's per-call typing of the function
     tuples: the compiled version for these argument types is called directly (compiled or
     loaded on first use by the dispatcher itself)."""
-    cres = body.overloads.get(tuple(_arg_type(a) for a in args))
+    overloads = getattr(body, "overloads", None)
+    if overloads is None:  # (NUMBA_DISABLE_JIT=1: a Python function)
+        return body(*args)
+    cres = overloads.get(tuple(_arg_type(a) for a in args))
     if cres is None:  # (not compiled yet, or typed otherwise by numba: its dispatcher)
         return body(*args)
     return cres.entry_point(*args)

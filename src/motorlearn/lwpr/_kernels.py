@@ -16,7 +16,7 @@ import functools
 import math
 
 import numpy as np
-from numba import carray, njit, prange, typeof, types
+from numba import carray, config, njit, prange, typeof, types
 from numba.extending import intrinsic, overload
 
 from ._layout import (
@@ -82,6 +82,10 @@ from ._layout import (
     rf_offsets,
 )
 
+JIT = not config.DISABLE_JIT
+"""Whether the kernels are compiled (False with NUMBA_DISABLE_JIT=1: they run as Python, and
+the entry points that take buffer addresses, which need compiled code, are not used)."""
+
 # return codes of the entry points
 OK = 0
 BAD_X = 1
@@ -89,7 +93,12 @@ BAD_Y = 2
 NEED_GROW = 3
 
 SS2_FLOOR = 1e-200  # lower bound of SSs2 (guards β = SSYres/SSs2 and P = SSXres/SSs2)
-ONE_MINUS_LAMBDA_FLOOR = 1e-4  # caps the "enough data" thresholds 0.1/(1-λ), 0.5/(1-λ)
+# caps the "enough data" thresholds 0.1/(1-λ), 0.5/(1-λ) at λ = 0.99999, the default final λ:
+# under a forgetting schedule that stays at or below it (the default one does) they are the
+# reference's; with λ = 1 (no forgetting), where the reference's never let an RF adapt D or
+# add a projection, they are those of λ = 0.99999 (at 1e-4, λ = 0.9999, they changed the
+# rule suite's long runs by up to 1%)
+ONE_MINUS_LAMBDA_FLOOR = 1e-5
 ONE_MINUS_H_FLOOR = 1e-4  # guards the leave-one-out factor 1/(1-h)
 M_MAX = 1e50  # largest |M_ij| a metric step may produce (D = MᵀM stays finite)
 # Largest accepted |x / norm_in| and |y / norm_out|: the PLS and gradient statistics hold
@@ -968,7 +977,7 @@ def rf_update(row, irow, fb, fs, k, w, dwdq, ddwdqdq, xn, yn, nd, hp, ws, ref):
     regression step (normalised units). Otherwise this library's rules: every division is
     guarded so that no valid input can make the state non-finite, the confidence statistics
     are kept from the RF's first sample, the "enough data" thresholds are capped at
-    λ = 0.9999 and forgetting may follow the activation; returns 0. The two differ only where
+    λ = 0.99999 and forgetting may follow the activation; returns 0. The two differ only where
     the comments say "ref" below.
     """
     n = dim(nd)

@@ -89,6 +89,7 @@ _UNIT_STRIDE = (_FLOAT64.itemsize,)
 _NDARRAY = np.ndarray  # (module constants: one lookup less in the one-sample fast paths)
 _empty = np.empty
 _NAN = np.nan  # predict()'s default fill_value (its fast path tests for this object)
+_JIT = K.JIT  # the one-sample fast paths need compiled kernels (they take buffer addresses)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
 # times the batch length for partial_fit). partial_fit forks once per batch, each thread
 # streaming the whole batch through one output's sub-model. update() handles one sample: a
@@ -256,8 +257,9 @@ class LWPR:
     did not lose on the seven-task rule suite (benchmarks/README.md; documented in
     ``motorlearn.lwpr._kernels``): the confidence statistics start with an RF's first
     sample (a young RF does not claim zero error variance), the
-    "enough data" thresholds 0.1/(1-λ), 0.5/(1-λ) are capped at λ = 0.9999 (so that
-    λ = 1, no forgetting, still adapts D and adds projections), every division is guarded,
+    "enough data" thresholds 0.1/(1-λ), 0.5/(1-λ) are capped at λ = 0.99999, the default
+    final λ (so that λ = 1, no forgetting, still adapts D and adds projections; below it the
+    reference's thresholds), every division is guarded,
     and update() returns the prediction made before the update. The suite dropped four
     former departures, which changed how RFs shrink and multiply in n dimensions: a step
     limit on steps of either sign (with b = ln α set at the halving), pruning the narrower
@@ -413,7 +415,7 @@ class LWPR:
         # comparisons) go to the kernel as they are. It refuses (changing nothing) a sample
         # that is not finite or a model at capacity: the checked path below then raises or
         # grows, and calls it again
-        if (type(x) is _NDARRAY and type(y) is _NDARRAY and x.dtype is _FLOAT64
+        if (_JIT and type(x) is _NDARRAY and type(y) is _NDARRAY and x.dtype is _FLOAT64
                 and y.dtype is _FLOAT64 and x.shape == self._x_shape
                 and y.shape == self._y1_shape and x.strides == _UNIT_STRIDE):  # fmt: skip
             # (y of shape (1,): its one element is contiguous whatever its stride)
@@ -535,7 +537,7 @@ class LWPR:
         # a float cutoff in [0, 1] and the other options at their defaults go straight to
         # the compiled one-sample kernel (it refuses non-finite x; the checks below then
         # raise as for any input)
-        if (type(X) is _NDARRAY and X.dtype is _FLOAT64 and X.shape == self._x_shape
+        if (_JIT and type(X) is _NDARRAY and X.dtype is _FLOAT64 and X.shape == self._x_shape
                 and X.strides == _UNIT_STRIDE and type(cutoff) is float and 0.0 <= cutoff <= 1.0
                 and return_conf is False and return_max_w is False
                 and fill_value is _NAN):  # fmt: skip
