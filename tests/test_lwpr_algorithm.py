@@ -762,3 +762,21 @@ def test_transposed_copy_of_centres_and_metric_follows_every_change(opts) -> Non
             K._diag_distances(row, k, xn, n, q, cap, int(mirror_base(n, cap)))
             ref = np.array([K.rf_distance(row, fb, fs, j, xn, n, True) for j in range(k)])
             np.testing.assert_array_equal(q, ref)
+
+
+def test_without_forgetting_the_default_rules_still_adapt() -> None:
+    """λ = 1 (no forgetting): the reference's "enough data" test n·(1 - λ) > 0.1 never passes,
+    so its RFs keep init_D for ever; this library's threshold, capped at λ = 0.99999, lets
+    them adapt D after ~10⁴ samples of an RF. Below that λ the two rule sets' thresholds are
+    the same."""
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-1, 1, (60000, 2))
+    Y = np.sin(3 * X[:, 0]) * X[:, 1] + 0.5 * X[:, 0] ** 2
+    opts = dict(init_D=4.0, w_gen=0.2, init_lambda=1.0, final_lambda=1.0, update_D=True)
+    ours = LWPR(2, 1, **opts)
+    ref = LWPR(2, 1, rules="reference", **opts)
+    ours.partial_fit(X, Y)
+    ref.partial_fit(X, Y)
+    d_ref = ref.rfs(0).D
+    assert np.all(d_ref == d_ref[0]) and np.allclose(d_ref[0], 4.0 * np.eye(2))
+    assert not np.allclose(ours.rfs(0).D, 4.0 * np.eye(2))  # metrics adapted
