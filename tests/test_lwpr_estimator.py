@@ -52,8 +52,19 @@ def _sklearn_checks():
     return params
 
 
+@pytest.fixture
+def generic_kernels(monkeypatch):
+    """The kernels compiled once for every input dimension: scikit-learn's checks fit on
+    many numbers of features, each of which would compile its own specialised kernels (the
+    same numbers bit for bit, ``test_specialised_kernels_equal_the_generic_ones``; ~2 min of a
+    cold run)."""
+    from motorlearn.lwpr import _kernels
+
+    monkeypatch.setattr(_kernels, "SPECIALISED_MAX_N", 0)
+
+
 @pytest.mark.parametrize(("estimator", "check"), _sklearn_checks())
-def test_sklearn_estimator_checks(estimator, check):
+def test_sklearn_estimator_checks(estimator, check, generic_kernels):
     try:
         check(estimator)
     except SkipTest as exc:  # a skip would hide a contract violation: fail instead

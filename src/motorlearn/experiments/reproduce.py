@@ -171,9 +171,9 @@ EVALUATION_THREADS = 1
 """Threads that run the reproduction's evaluations (learning off, on snapshots of the model)
 beside the learning; 0 runs every movement in order in one thread. The results are
 bit-identical either way. Measured on this project's 2-core machine when idle
-(``benchmarks/reproduce_bench.py``): the protocol in 3.2 s with one evaluation thread against
-5.1 s in order, the learning movements' real-time factor unchanged (179× against 163×); on a
-loaded machine the thread gains nothing and the learning movements it competes with run
+(``benchmarks/reproduce_bench.py``): the protocol in 2.8 s with one evaluation thread against
+4.3 s in order, the learning movements' real-time factor about the same (200× against 199×);
+on a loaded machine the thread gains nothing and the learning movements it competes with run
 slower."""
 
 
