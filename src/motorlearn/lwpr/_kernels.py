@@ -220,16 +220,34 @@ W_SOLD, W_ECV, W_YT, W_XMZ, W_Z, W_UNORM, W_OK, W_DX, W_ZP, W_LE = range(10)
 WS_VECS = 10
 
 
+# The one-sample prediction's cache, at the end of each scratch row: the prediction of each RF
+# (cap) and a tag (PC_SIZE): PC_VALID 1.0 while act[0] holds q_k of every RF at the xn in the
+# row's xn (as :func:`_predict_one` leaves them), PC_K the number of RFs then, PC_CUTOFF the
+# activation above which the RFs' predictions were stored. An update of the same sample (the
+# control loop's feedback-error learning trains on the sample it predicted one step before)
+# reads them instead of computing them again: the same values, so the same update bit for bit.
+PC_VALID, PC_K, PC_CUTOFF = range(3)
+PC_SIZE = 3
+
+
 @njit(cache=True)
 def scratch_size(n, cap):
     """Length of one output's row of the model-owned scratch buffer (not state)."""
-    return n + 2 * cap + WS_MATS * n * n + WS_VECS * n
+    return n + 2 * cap + WS_MATS * n * n + WS_VECS * n + cap + PC_SIZE
 
 
 @njit(cache=True)
 def _scratch(srow, n, cap):
     """Views of one scratch row: xn (n), act (2, cap), ws."""
-    return srow[:n], srow[n : n + 2 * cap].reshape((2, cap)), srow[n + 2 * cap :]
+    b = n + 2 * cap
+    return srow[:n], srow[n:b].reshape((2, cap)), srow[b : b + WS_MATS * n * n + WS_VECS * n]
+
+
+@njit(cache=True)
+def _prediction_cache(srow, n, cap):
+    """Views of one scratch row's prediction cache: the RFs' predictions (cap) and the tag."""
+    b = n + 2 * cap + WS_MATS * n * n + WS_VECS * n
+    return srow[b : b + cap], srow[b + cap : b + cap + PC_SIZE]
 
 
 @njit(cache=True)
@@ -1252,7 +1270,7 @@ def q_limit(cut, kind):
 
 
 @njit(cache=True)
-def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
+def submodel_update(row, irow, hp, xn, yn, nd, act, ws, cached, ypc, yp_cached):
     """One update of a sub-model (one output); returns (prediction, max activation).
 
     Every RF with w > update_cutoff is updated, in index order (:func:`rf_update`); a new RF
@@ -1261,7 +1279,10 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     RFs: ŷ_k made before the update (this library's rules) or after the RF's regression step
     (rules="reference", ref. lwpr_aux_update_one_T and lwpr_aux_update_one_add_prune, where
     the distance is computed from D and pruning is skipped when an RF was added).
-    ``act`` is scratch (2, cap): q and index of the RFs that can be active.
+    ``act`` is scratch (2, cap): q and index of the RFs that can be active. ``cached``: act[0]
+    already holds q_k of every RF at xn (the prediction cache, see ``PC_VALID``; this
+    library's rules only), and with ``yp_cached`` ``ypc`` holds ŷ_k of every trustworthy RF
+    with w > update_cutoff: they are read instead of computed (the same values).
     The caller guarantees n_rfs < cap (room for one new RF).
     """
     ref = hp[HP_RULES] != 0.0
@@ -1287,7 +1308,9 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
     aq = raw(act[0])
     ak = raw(act[1])
     for k in range(K):
-        if ref:  # ref: from D, in the reference's order
+        if cached:  # (aq[k] is read before any aq[m], m <= k, is written)
+            q = aq[k]
+        elif ref:  # ref: from D, in the reference's order
             q = rf_distance_ref(row, fb, fs, k, xn, nd, diag_only, ws)
         else:
             q = rf_distance(row, fb, fs, k, xn, nd, diag_only)
@@ -1323,7 +1346,10 @@ def submodel_update(row, irow, hp, xn, yn, nd, act, ws):
                 wsum += w
             continue
         if row[ftr + k * fs[F_TRUST]] != 0.0:
-            yp_k, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
+            if yp_cached:
+                yp_k = ypc[k]
+            else:
+                yp_k, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
             ysum += w * yp_k
             wsum += w
             if robust > 0.0:
@@ -1433,11 +1459,21 @@ def _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, nd, n_out):
     a_in, a_out, _, _, _ = _hp_bases(n, n_out)
     cap = ibuf[o, I_CAP]
     xn, act, ws = _scratch(scr[o], n, cap)
+    ypc, tag = _prediction_cache(scr[o], n, cap)
+    # the prediction cache holds this very sample (see PC_VALID): bit for bit the same xn (the
+    # sign of a zero too) and as many RFs
+    cached = (tag[PC_VALID] == 1.0 and tag[PC_K] == ibuf[o, I_NRFS]
+              and hp[HP_RULES] == 0.0)  # fmt: skip
     for i in range(n):
-        xn[i] = x[i] / hp[a_in + i]
+        v = x[i] / hp[a_in + i]
+        if not (v == xn[i] and math.copysign(1.0, v) == math.copysign(1.0, xn[i])):
+            cached = False
+        xn[i] = v
+    yp_cached = cached and tag[PC_CUTOFF] <= hp[HP_UPDATE_CUTOFF]
+    tag[PC_VALID] = 0.0  # (the update overwrites act)
     yn = y[o] / hp[a_out + o]
     pred, _ = submodel_update(raw(fbuf[o]), raw(ibuf[o]), raw(hp), raw(xn), yn, nd, act,
-                              raw(ws))  # fmt: skip
+                              raw(ws), cached, raw(ypc), yp_cached)  # fmt: skip
     out[o] = pred * hp[a_out + o]
 
 
@@ -1557,6 +1593,8 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
     row = raw(fbuf[o])
     irow = raw(ibuf[o])
     xn_, act, ws_ = _scratch(scr[o], n, cap)
+    ypc, tag = _prediction_cache(scr[o], n, cap)
+    tag[PC_VALID] = 0.0  # (the updates overwrite act)
     xn = raw(xn_)
     ws = raw(ws_)
     hpp = raw(hp)
@@ -1566,7 +1604,7 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
         for i in range(n):
             xn[i] = X[t, i] / hp[a_in + i]
         yn = Y[t, o] / hp[a_out + o]
-        pred, _ = submodel_update(row, irow, hpp, xn, yn, nd, act, ws)
+        pred, _ = submodel_update(row, irow, hpp, xn, yn, nd, act, ws, False, raw(ypc), False)
         out[t, o] = pred * hp[a_out + o]
         t += 1
     progress[o] = t
@@ -1769,7 +1807,8 @@ def predict_kernel_par(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf
 @njit(cache=True)
 def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
     """The prediction y (n_out,) at one input x (n,): the arithmetic of :func:`predict_kernel`
-    (fill NaN, no confidence) with no allocation (the activations go to the model's scratch).
+    (fill NaN, no confidence) with no allocation (the activations go to the model's scratch,
+    where they stay as the prediction cache, ``PC_VALID``, for an update of the same x).
     False, nothing written, if x is not finite."""
     fbuf, ibuf, hp, x, y, scr, _ = _borrow_all(fbuf, ibuf, hp, x, y, scr, scr)
     n = dim(nd)
@@ -1792,6 +1831,7 @@ def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
         fb = field_bases(n, cap)
         fs = field_strides(n)
         ftr = fb[F_TRUST]
+        ypc, tag = _prediction_cache(scr[o], n, cap)
         na, _ = active_distances(row, fb, fs, K, xn, nd, diag_only, qlim, act[0], act[1], cap,
                                  False)  # fmt: skip
         wsum = 0.0
@@ -1801,8 +1841,13 @@ def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
             w = kernel_w(act[0, k], kind)
             if w > cutoff and row[ftr + k * fs[F_TRUST]] != 0.0:
                 yp, _ = rf_predict(row, fb, fs, k, irow[I_HEADER + k], xn, nd, ws)
+                ypc[k] = yp
                 ysum += w * yp
                 wsum += w
+        # the prediction cache (PC_VALID): q_k of every RF at xn, ŷ_k above the cutoff
+        tag[PC_VALID] = 1.0
+        tag[PC_K] = K
+        tag[PC_CUTOFF] = cutoff
         if wsum > 0.0:
             y[o] = (ysum / wsum) * hp[a_out + o]
         else:

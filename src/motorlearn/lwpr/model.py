@@ -163,7 +163,9 @@ class LWPRKernels(NamedTuple):
     predict_one: Any = None
     """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok`` (``PREDICT_ONE_SIGNATURE``):
     one sample's prediction y (n_out,) at x (n_in,) as ``predict`` computes it with
-    fill = NaN, without allocating (it uses ``scr``, as ``update`` does)."""
+    fill = NaN, without allocating (it uses ``scr``, as ``update`` does). An ``update`` of
+    the same x right after it reuses its distances and RF predictions (the same values, so
+    the same update bit for bit): the order of the control loop's feedback-error learning."""
 
 
 def _real_parameter(idx: int, name: str, doc: str) -> property:
