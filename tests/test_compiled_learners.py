@@ -89,7 +89,13 @@ def test_compiled_path_equals_python_path_bit_for_bit(arch):
         assert mc.n_updates == mp.n_updates > 64  # more Adam steps than one queue of draws
     key = (float(rc[0].tau_ff[700, 0]), float(rc[0].tau_ff[1499, 1]),
            float(np.abs(rc[2].tau_ff).sum()))
-    assert key == PINNED[arch]
+    if arch == "global_network":
+        # its minibatch gradients are matrix products through BLAS, whose kernel OpenBLAS
+        # chooses for the CPU at run time: the summation order, so the last bits, vary by
+        # machine (both paths use the same products, hence the exact comparisons above)
+        assert key == pytest.approx(PINNED[arch], rel=1e-12, abs=0.0)
+    else:
+        assert key == PINNED[arch]
 
 
 def test_lwpr_with_and_without_the_force_alternating_in_one_process():
