@@ -13,6 +13,12 @@ With ``--seeds``, instead the claims at each seed (the seeds run in parallel on 
 
     python benchmarks/reproduce_bench.py --seeds 100,101,...
 
+With ``--spread N``, instead the protocol N times over, as `motorlearn reproduce` runs it (warm),
+and the spread of its learning real-time factor: each run's value, the range, the median and
+how many reach 200x (on a shared machine one run says little about the next):
+
+    python benchmarks/reproduce_bench.py --spread 20
+
 The seeds used to choose the configuration and the 20 held-out seeds measured only with the
 final one are listed in benchmarks/README.md.
 """
@@ -81,6 +87,25 @@ def claims_table(cfg, seeds: list[int], workers: int | None = None) -> None:
     print(f"\nseeds with every claim holding: {n_ok}/{len(rows)}")
 
 
+def spread(cfg, runs: int) -> None:
+    """The protocol ``runs`` times (warm JIT cache, evaluations on their thread as
+    `motorlearn reproduce` runs them): its learning real-time factor and wall time per run, and
+    their range and median."""
+    rtf, wall = [], []
+    for i in range(runs):
+        res = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,
+                                      threads=EVALUATION_THREADS)
+        rtf.append(res.timing.real_time_factor["learning"])
+        wall.append(res.timing.wall_s)
+        print(f"run {i + 1}: learning {rtf[-1]:.0f}x real time, protocol {wall[-1]:.2f} s",
+              flush=True)
+    r = np.array(rtf)
+    print(f"load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"learning real-time factor over {runs} runs: {r.min():.0f}-{r.max():.0f}x, median "
+          f"{np.median(r):.0f}x, {int(np.sum(r >= 200.0))} of {runs} at or above 200x; protocol "
+          f"wall {min(wall):.2f}-{max(wall):.2f} s, median {np.median(wall):.2f} s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=None)
@@ -89,7 +114,12 @@ def main() -> None:
                     help="comma-separated seeds: print the claims table at each seed instead")
     ap.add_argument("--workers", type=int, default=None,
                     help="with --seeds: worker processes (default: one per core)")
+    ap.add_argument("--spread", type=int, default=None, metavar="N",
+                    help="run the protocol N times and print the spread of its learning "
+                    "real-time factor instead")
     args = ap.parse_args()
+    if args.spread is not None and args.spread < 1:
+        ap.error(f"--spread must be a positive number of runs, got {args.spread}")
     cfg = load_config(args.config)
     if args.seeds:
         claims_table(cfg, [int(s) for s in args.seeds.split(",")], args.workers)
@@ -105,6 +135,9 @@ def main() -> None:
         force_field=dataclasses.replace(cfg.force_field, n_epochs=1),
     )
     run_sequential_protocol(tiny, LWPRInverseModel.from_config, progress=False)
+    if args.spread is not None:
+        spread(cfg, args.spread)
+        return
 
     t0 = time.perf_counter()
     serial = run_sequential_protocol(cfg, LWPRInverseModel.from_config, progress=False,

@@ -42,6 +42,8 @@ SHORT = Path(__file__).resolve().parent / "data" / "short.toml"
     [
         (["reproduce_bench.py", "--config", str(SHORT), "--repeats", "1"],
          ["x real time", "PD + LWPR learning (FEL), compiled", "ratio to PD alone"]),
+        (["reproduce_bench.py", "--config", str(SHORT), "--spread", "2"],
+         ["run 2: learning", "learning real-time factor over 2 runs", "of 2 at or above 200x"]),
         (["compare_bench.py"], ["architecture", "hmm_mosaic3", "learn / PD alone"]),
     ],
 )
