@@ -1595,6 +1595,9 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
     xn_, act, ws_ = _scratch(scr[o], n, cap)
     ypc, tag = _prediction_cache(scr[o], n, cap)
     tag[PC_VALID] = 0.0  # (the updates overwrite act)
+    # False, as a run-time bool: a literal False would make numba compile submodel_update a
+    # second time for this call (~85 s of a cold cache), instead of sharing the update's
+    miss = tag[PC_VALID] == 1.0
     xn = raw(xn_)
     ws = raw(ws_)
     hpp = raw(hp)
@@ -1604,7 +1607,7 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
         for i in range(n):
             xn[i] = X[t, i] / hp[a_in + i]
         yn = Y[t, o] / hp[a_out + o]
-        pred, _ = submodel_update(row, irow, hpp, xn, yn, nd, act, ws, False, raw(ypc), False)
+        pred, _ = submodel_update(row, irow, hpp, xn, yn, nd, act, ws, miss, raw(ypc), miss)
         out[t, o] = pred * hp[a_out + o]
         t += 1
     progress[o] = t
