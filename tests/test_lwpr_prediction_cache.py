@@ -1,32 +1,22 @@
 """The one-sample prediction's cache: an update of the sample just predicted reuses the
-prediction's distances and RF predictions, and is bit for bit the update without them, in every
-configuration and whatever happens between the prediction and the update."""
+prediction's distances and RF predictions, and is bit for bit the update without them, in the
+state tests' configurations and the reference rules, whatever happens between the prediction
+and the update."""
 
 from __future__ import annotations
 
 import copy
+import pickle
 
 import numpy as np
 import pytest
 
 from motorlearn.lwpr import LWPR
 from motorlearn.lwpr import _kernels as K
+from test_lwpr_state import CONFIGS as STATE_CONFIGS
+from test_lwpr_state import _data
 
-CONFIGS = {
-    "defaults": {},
-    "full-metric-meta": dict(init_D=25.0, init_alpha=250.0, w_gen=0.2, diag_only=False,
-                             meta=True),
-    "bisquare-norm": dict(kernel="bisquare", init_D=[4.0, 9.0, 2.0], norm_in=[1.0, 2.0, 0.5],
-                          norm_out=[2.0, 0.1], w_prune=0.7),
-    "reference-rules": dict(rules="reference", init_D=[4.0, 9.0, 2.0]),
-}
-
-
-def _data(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    X = rng.uniform(-1, 1, (n, 3))
-    Y = np.c_[np.sin(3 * X[:, 0]) * X[:, 1], np.cos(2 * X[:, 2]) + 0.05 * rng.normal(size=n)]
-    return X, Y
+CONFIGS = {**STATE_CONFIGS, "reference-rules": dict(rules="reference", init_D=[4.0, 9.0, 2.0])}
 
 
 def _tag(m: LWPR, o: int) -> np.ndarray:
@@ -41,7 +31,6 @@ def test_update_after_its_prediction_equals_the_update_alone(cfg: str) -> None:
     cached.partial_fit(X[:200], Y[:200])
     plain = copy.deepcopy(cached)
     rng = np.random.default_rng(2)
-    hits = 0
     for t in range(200, len(X)):
         x, y = X[t], Y[t]
         step = t % 7
@@ -64,9 +53,8 @@ def test_update_after_its_prediction_equals_the_update_alone(cfg: str) -> None:
             xp = x.copy()
             xp[1] = -0.0
             cached.predict(xp)
-        if step in (0, 1) and cfg != "reference-rules":
+        if step in (0, 1):  # the prediction left the cache for this update
             assert all(_tag(cached, o)[K.PC_VALID] == 1.0 for o in range(2))
-            hits += 1
         out_c = cached.update(x, y)
         out_p = plain.update(x, y)
         assert all(_tag(cached, o)[K.PC_VALID] == 0.0 for o in range(2))
@@ -75,7 +63,6 @@ def test_update_after_its_prediction_equals_the_update_alone(cfg: str) -> None:
             cached.update_cutoff = plain.update_cutoff = 0.001
     assert cached.state_bytes() == plain.state_bytes()
     assert cached.n_rfs == plain.n_rfs and min(cached.n_rfs) > 5  # RFs were added on the way
-    assert hits > 0 or cfg == "reference-rules"
 
 
 def test_a_relayout_or_a_copy_starts_with_an_empty_prediction_cache() -> None:
@@ -86,6 +73,7 @@ def test_a_relayout_or_a_copy_starts_with_an_empty_prediction_cache() -> None:
     m.predict(X[10])
     assert _tag(m, 0)[K.PC_VALID] == 1.0
     assert _tag(copy.deepcopy(m), 0)[K.PC_VALID] == 0.0
+    assert _tag(pickle.loads(pickle.dumps(m)), 0)[K.PC_VALID] == 0.0
     cap = int(m._ibuf[0, K.I_CAP])
     m._grow()
     assert int(m._ibuf[0, K.I_CAP]) == 2 * cap and _tag(m, 0)[K.PC_VALID] == 0.0

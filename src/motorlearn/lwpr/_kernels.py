@@ -230,23 +230,29 @@ PC_VALID, PC_K, PC_CUTOFF = range(3)
 PC_SIZE = 3
 
 
+@njit(cache=True, inline="always")
+def _cache_base(n, cap):
+    """Start of the prediction cache in a scratch row: after xn (n), act (2, cap) and ws."""
+    return n + 2 * cap + WS_MATS * n * n + WS_VECS * n
+
+
 @njit(cache=True)
 def scratch_size(n, cap):
     """Length of one output's row of the model-owned scratch buffer (not state)."""
-    return n + 2 * cap + WS_MATS * n * n + WS_VECS * n + cap + PC_SIZE
+    return _cache_base(n, cap) + cap + PC_SIZE
 
 
 @njit(cache=True)
 def _scratch(srow, n, cap):
     """Views of one scratch row: xn (n), act (2, cap), ws."""
     b = n + 2 * cap
-    return srow[:n], srow[n:b].reshape((2, cap)), srow[b : b + WS_MATS * n * n + WS_VECS * n]
+    return srow[:n], srow[n:b].reshape((2, cap)), srow[b : _cache_base(n, cap)]
 
 
 @njit(cache=True)
 def _prediction_cache(srow, n, cap):
     """Views of one scratch row's prediction cache: the RFs' predictions (cap) and the tag."""
-    b = n + 2 * cap + WS_MATS * n * n + WS_VECS * n
+    b = _cache_base(n, cap)
     return srow[b : b + cap], srow[b + cap : b + cap + PC_SIZE]
 
 
