@@ -14,7 +14,8 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
 @pytest.mark.parametrize(
     ("script", "headers"),
     [
-        ("lwpr_bench.py", ["operation", "µs/sample", "numpy act.", "JIT", "memory:"]),
+        pytest.param("lwpr_bench.py", ["operation", "µs/sample", "numpy act.", "JIT", "memory:"],
+                     marks=pytest.mark.slow),  # (compiles its own kernels: minutes when cold)
         ("lwpr_cross.py", ["nMSE med", "mean predictor", "kNN", "(c) cross in 25-D"]),
     ],
 )

@@ -69,7 +69,6 @@ def test_evaluations_on_threads_give_the_whole_result_bit_for_bit():
     assert docs[0] == docs[1]
 
 
-@pytest.mark.slow
 def test_default_configuration_table3_is_pinned():
     """The README's Table 3 (``motorlearn reproduce`` at the default configuration), with the
     evaluations on two threads: the same bits as in order."""

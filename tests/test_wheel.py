@@ -19,8 +19,6 @@ import sysconfig
 import tomllib
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 TINY = """seed = 4
 [objects]
@@ -36,7 +34,6 @@ hold = 0.0
 """
 
 
-@pytest.mark.slow
 def test_a_wheel_installed_in_a_fresh_venv_reproduces_from_another_directory(tmp_path):
     wheels = tmp_path / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
