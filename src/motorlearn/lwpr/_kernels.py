@@ -226,8 +226,13 @@ WS_VECS = 10
 # activation above which the RFs' predictions were stored. An update of the same sample (the
 # control loop's feedback-error learning trains on the sample it predicted one step before)
 # reads them instead of computing them again: the same values, so the same update bit for bit.
-PC_VALID, PC_K, PC_CUTOFF = range(3)
-PC_SIZE = 3
+# PC_SHARED, read in output 0's tag only: whether every output's RFs have output 0's geometry
+# (the same number of RFs and, bit for bit, the same centres and diag(M), as in the default
+# configuration, where update_D is off and both outputs create their RFs on the same samples):
+# 0 not known (set by every update and batch fit, and in a new scratch buffer), 1 they have, 2
+# they have not. The one-sample prediction then computes the activations once for both outputs.
+PC_VALID, PC_K, PC_CUTOFF, PC_SHARED = range(4)
+PC_SIZE = 4
 
 
 @njit(cache=True, inline="always")
@@ -1540,6 +1545,7 @@ def _update_serial(fbuf, ibuf, hp, x, y, out, scr, nd):
     code = _update_precheck(ibuf, hp, x, y, n, n_out)
     if code != OK:
         return code
+    _forget_shared_geometry(ibuf, scr, n)
     for o in range(n_out):
         _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, nd, n_out)
     return OK
@@ -1553,6 +1559,7 @@ def _update_parallel(fbuf, ibuf, hp, x, y, out, scr, nd):
     code = _update_precheck(ibuf, hp, x, y, n, n_out)
     if code != OK:
         return code
+    _forget_shared_geometry(ibuf, scr, n)
     for o in prange(n_out):
         _update_one_output(o, fbuf, ibuf, hp, x, y, out, scr, nd, n_out)
     return OK
@@ -1623,6 +1630,7 @@ def _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out):
 def _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
     fbuf, ibuf, hp, X, Y, out, scr = _borrow_all(fbuf, ibuf, hp, X, Y, out, scr)
     n_out = int(hp[HP_N_OUT])
+    _forget_shared_geometry(ibuf, scr, dim(nd))
     for o in range(n_out):
         _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out)
 
@@ -1631,6 +1639,7 @@ def _fit_serial(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
 def _fit_parallel(fbuf, ibuf, hp, X, Y, out, progress, scr, nd):
     fbuf, ibuf, hp, X, Y, out, scr = _borrow_all(fbuf, ibuf, hp, X, Y, out, scr)
     n_out = int(hp[HP_N_OUT])
+    _forget_shared_geometry(ibuf, scr, dim(nd))
     for o in prange(n_out):
         _fit_one_output(o, fbuf, ibuf, hp, X, Y, out, progress, scr, nd, n_out)
 
@@ -1814,6 +1823,101 @@ def predict_kernel_par(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf
 
 
 @njit(cache=True)
+def _same_geometry(fbuf, ibuf, n, fb, fs):
+    """Whether output 1's RFs are output 0's in number, capacity, centres and diag(M), bit for
+    bit (compared in the transposed copy that the activation pass reads, ``_mirror_at``; a NaN
+    compares unequal); n_out = 2, ``fb``, ``fs``: output 0's record layout."""
+    K = ibuf[0, I_NRFS]
+    cap = ibuf[0, I_CAP]
+    if ibuf[1, I_NRFS] != K or ibuf[1, I_CAP] != cap:
+        return False
+    mb = U(_mirror_at(fb, fs, cap))
+    r0 = raw(fbuf[0])
+    r1 = raw(fbuf[1])
+    for i in range(2 * n):  # c, then diag(M), each (cap,)
+        b = mb + U(i) * U(cap)
+        differ = 0
+        for k in range(U(K)):
+            differ += 0 if r0[b + k] == r1[b + k] else 1
+        if differ != 0:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _geometry_shared(fbuf, ibuf, scr, n, fb, fs):
+    """:func:`_same_geometry`, remembered in output 0's tag (``PC_SHARED``) until the next update
+    or batch fit (n_out = 2)."""
+    _, tag = _prediction_cache(scr[0], n, ibuf[0, I_CAP])
+    if tag[PC_SHARED] == 0.0:
+        tag[PC_SHARED] = 1.0 if _same_geometry(fbuf, ibuf, n, fb, fs) else 2.0
+    return tag[PC_SHARED] == 1.0
+
+
+@njit(cache=True, inline="always")
+def _forget_shared_geometry(ibuf, scr, n):
+    """Clear ``PC_SHARED``: an update or a fit may change the RFs' geometry."""
+    _, tag = _prediction_cache(scr[0], n, ibuf[0, I_CAP])
+    tag[PC_SHARED] = 0.0
+
+
+@njit(cache=True)
+def _predict_one_pair(fbuf, ibuf, hp, x, cutoff, y, scr, nd, kind, fb, fs):
+    """:func:`_predict_one` for two outputs whose RFs share their geometry (``PC_SHARED``):
+    one activation pass, whose q_k are copied to output 1's cache, and one pass over the
+    active RFs that predicts both outputs (two independent chains of arithmetic, which the
+    processor overlaps). Each output's sums run in index order, as in :func:`_predict_one`, so
+    the results and both caches are bit for bit the same. The activation pass is about a
+    third of a prediction, the RFs' predictions the rest (8 inputs, 172 RFs: 1.19x). ``fb``,
+    ``fs``: the record layout, one for both outputs."""
+    n = dim(nd)
+    a_in, a_out, _, _, _ = _hp_bases(n, 2)
+    K = ibuf[0, I_NRFS]
+    cap = ibuf[0, I_CAP]
+    ftr = fb[F_TRUST]
+    row0 = fbuf[0]
+    row1 = fbuf[1]
+    irow0 = ibuf[0]
+    irow1 = ibuf[1]
+    xn0, act0, ws0 = _scratch(scr[0], n, cap)
+    xn1, act1, ws1 = _scratch(scr[1], n, cap)
+    ypc0, tag0 = _prediction_cache(scr[0], n, cap)
+    ypc1, tag1 = _prediction_cache(scr[1], n, cap)
+    for i in range(n):
+        v = x[i] / hp[a_in + i]
+        xn0[i] = v
+        xn1[i] = v
+    na, _ = active_distances(row0, fb, fs, K, xn0, nd, True, q_limit(cutoff, kind), act0[0],
+                             act0[1], cap, False)  # fmt: skip
+    for k in range(K):
+        act1[0, k] = act0[0, k]
+    ysum0 = 0.0
+    wsum0 = 0.0
+    ysum1 = 0.0
+    wsum1 = 0.0
+    for j in range(na):
+        k = int(act0[1, j])
+        w = kernel_w(act0[0, k], kind)
+        if w > cutoff:
+            if row0[ftr + k * fs[F_TRUST]] != 0.0:
+                yp, _ = rf_predict(row0, fb, fs, k, irow0[I_HEADER + k], xn0, nd, ws0)
+                ypc0[k] = yp
+                ysum0 += w * yp
+                wsum0 += w
+            if row1[ftr + k * fs[F_TRUST]] != 0.0:
+                yp, _ = rf_predict(row1, fb, fs, k, irow1[I_HEADER + k], xn1, nd, ws1)
+                ypc1[k] = yp
+                ysum1 += w * yp
+                wsum1 += w
+    for tag in (tag0, tag1):
+        tag[PC_VALID] = 1.0
+        tag[PC_K] = K
+        tag[PC_CUTOFF] = cutoff
+    y[0] = (ysum0 / wsum0) * hp[a_out] if wsum0 > 0.0 else np.nan
+    y[1] = (ysum1 / wsum1) * hp[a_out + 1] if wsum1 > 0.0 else np.nan
+
+
+@njit(cache=True)
 def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
     """The prediction y (n_out,) at one input x (n,): the arithmetic of :func:`predict_kernel`
     (fill NaN, no confidence) with no allocation (the activations go to the model's scratch,
@@ -1828,6 +1932,12 @@ def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
             return False
     kind = int(hp[HP_KERNEL])
     diag_only = hp[HP_DIAG_ONLY] != 0.0
+    if n_out == 2 and diag_only:
+        fb = field_bases(n, ibuf[0, I_CAP])
+        fs = field_strides(n)
+        if _geometry_shared(fbuf, ibuf, scr, n, fb, fs):
+            _predict_one_pair(fbuf, ibuf, hp, x, cutoff, y, scr, nd, kind, fb, fs)
+            return True
     qlim = q_limit(cutoff, kind)
     for o in range(n_out):
         row = fbuf[o]
