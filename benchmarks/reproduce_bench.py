@@ -7,7 +7,10 @@ Prints a table: the full `motorlearn reproduce` protocol (JIT cache warmed by a 
 and the simulation's real-time factor (simulated seconds per wall second) for one 20 s OU movement
 with object 3 under PD alone, PD + LWPR without learning, and PD + LWPR learning (feedback-error
 learning), each through the compiled path and the per-step Python path, with ratios to PD alone
-measured in the same run. Targets: the protocol <= 10 s warm (`timing.wall_s`), the full
+measured in the same run; then the one-sample prediction on that movement's inputs with the
+model it trained and with the protocol's final one, its two outputs predicted with one activation pass (their RFs share their
+geometry when update_D is off) against each output's own pass, timed alternately in this
+process (the speed-up and the two µs figures). Targets: the protocol <= 10 s warm (`timing.wall_s`), the full
 reproduction with its figures <= 15 s; the protocol's learning >= 200x real time.
 With ``--seeds``, instead the claims at each seed (the seeds run in parallel on the sweep engine):
 
@@ -32,6 +35,7 @@ import tempfile
 import time
 
 import numpy as np
+from numba import njit
 
 from motorlearn.experiments.config import load_config
 from motorlearn.experiments.protocol import build_setup, make_plant, run_sequential_protocol
@@ -39,6 +43,7 @@ from motorlearn.experiments.reproduce import EVALUATION_THREADS, run_reproductio
 from motorlearn.learning.fel import FeedbackErrorLearning
 from motorlearn.learning.lwpr_model import LWPRInverseModel
 from motorlearn.loop import run_movement
+from motorlearn.lwpr import _kernels as K
 
 
 def _rtf(fn, sim_s: float, repeats: int) -> float:
@@ -48,6 +53,41 @@ def _rtf(fn, sim_s: float, repeats: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return sim_s / best
+
+
+@njit
+def _predict_each(predict_one, fbuf, ibuf, hp, X, scr):
+    """predict_one (a 1-tuple: LWPR's first-class kernel) at every row of X, as the loop's
+    feed-forward calls it (cutoff 0.001)."""
+    y = np.empty(2)
+    s = 0.0
+    for t in range(X.shape[0]):
+        predict_one[0](fbuf, ibuf, hp, X[t], 0.001, y, scr)
+        s += y[0]
+    return s
+
+
+def shared_pass_speedup(model: LWPRInverseModel, X: np.ndarray, rounds: int = 15
+                        ) -> tuple[float, float, float]:
+    """(speed-up, µs shared, µs alone): the best of ``rounds`` alternate timings of the
+    one-sample prediction at the rows of X (normalised inputs), once with the outputs' shared
+    activation pass and once with each output's own pass. The path is chosen by the flag in
+    LWPR's scratch (``PC_SHARED``, internal: set here only to time the other path)."""
+    h = model.lwpr.kernels
+    fbuf, ibuf, hp, scr = h.state
+    tag = K._prediction_cache(scr[0], model.lwpr.n_in, int(ibuf[0, K.I_CAP]))[1]
+    best = {1.0: np.inf, 2.0: np.inf}
+    sums = {}
+    for _ in range(rounds):
+        for flag in best:
+            tag[K.PC_SHARED] = 0.0 if flag == 1.0 else 2.0
+            t0 = time.perf_counter()
+            sums[flag] = _predict_each((h.predict_one,), fbuf, ibuf, hp, X, scr)
+            best[flag] = min(best[flag], time.perf_counter() - t0)
+            assert tag[K.PC_SHARED] == flag, "the outputs' geometry is not shared"
+    assert sums[1.0] == sums[2.0]  # the same predictions, bit for bit
+    us = {f: 1e6 * b / len(X) for f, b in best.items()}
+    return us[2.0] / us[1.0], us[1.0], us[2.0]
 
 
 def claims_table(cfg, seeds: list[int], workers: int | None = None) -> None:
@@ -181,6 +221,8 @@ def main() -> None:
         ("PD + LWPR learning (FEL), Python loop", _rtf(learning(False), sim_s, args.repeats)),
     ]
     base = rows[0][1]
+    X = model.normalise_inputs(run_movement(plant, tr, ctrl, model).x)
+    shared = [(int(m.lwpr.n_rfs[0]), *shared_pass_speedup(m, X)) for m in (model, res.model)]
     print(f"load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"protocol as `motorlearn reproduce` runs it (evaluation threads: "
           f"{EVALUATION_THREADS}; warm JIT cache): {protocol:.1f} s wall (target <= 10 s); its "
@@ -190,12 +232,17 @@ def main() -> None:
           f"learning {serial.timing.real_time_factor['learning']:.0f}x")
     print(f"full reproduction with its figures and report: {full:.1f} s wall (target <= 15 s)")
     print(f"RFs at the end: {res.n_rfs}; movement for the loop benchmark: {sim_s:.0f} s, "
-          f"object 3, {model.size()} RFs")
+          f"object 3, {int(model.lwpr.n_rfs[0])} RFs per output")
     print()
     print(f"| {'loop':40s} | {'x real time':>11s} | {'ratio to PD alone':>17s} |")
     print(f"|{'-' * 42}|{'-' * 13}|{'-' * 19}|")
     for name, r in rows:
         print(f"| {name:40s} | {r:11.1f} | {r / base:17.3f} |")
+    print()
+    for k, gain, us_shared, us_alone in shared:
+        print(f"one-sample prediction, {k} RFs per output: {us_shared:.2f} µs with one activation "
+              f"pass for both outputs, {us_alone:.2f} µs with each output's own pass ({gain:.2f}x; "
+              f"the same predictions)")
 
 
 if __name__ == "__main__":
