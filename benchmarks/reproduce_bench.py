@@ -7,11 +7,12 @@ Prints a table: the full `motorlearn reproduce` protocol (JIT cache warmed by a 
 and the simulation's real-time factor (simulated seconds per wall second) for one 20 s OU movement
 with object 3 under PD alone, PD + LWPR without learning, and PD + LWPR learning (feedback-error
 learning), each through the compiled path and the per-step Python path, with ratios to PD alone
-measured in the same run; then the one-sample prediction on that movement's inputs with the
-model it trained and with the protocol's final one, its two outputs predicted with one activation pass (their RFs share their
-geometry when update_D is off) against each output's own pass, timed alternately in this
-process (the speed-up and the two µs figures). Targets: the protocol <= 10 s warm (`timing.wall_s`), the full
-reproduction with its figures <= 15 s; the protocol's learning >= 200x real time.
+measured in the same run; then the one-sample prediction on that movement's inputs, with the
+model it trained and with the protocol's final one: the two outputs predicted with one
+activation pass (their RFs share their geometry when update_D is off) against each output's
+own pass, timed alternately in this process. Targets: the protocol <= 10 s warm
+(`timing.wall_s`), the full reproduction with its figures <= 15 s; the protocol's learning
+>= 200x real time.
 With ``--seeds``, instead the claims at each seed (the seeds run in parallel on the sweep engine):
 
     python benchmarks/reproduce_bench.py --seeds 100,101,...
