@@ -23,6 +23,14 @@ how many reach 200x (on a shared machine one run says little about the next):
 
     python benchmarks/reproduce_bench.py --spread 20
 
+With ``--against DIR``, instead `motorlearn reproduce` of this source tree and of another
+checkout (DIR holds its ``src/``: e.g. ``git worktree add DIR 5d729a7``, the code the 200x
+target was set against, reported then at 99x) alternately, each in a fresh process, ``--rounds``
+times after one warm-up run of each; it prints each round's learning real-time factors and
+protocol wall times and the spread of their paired ratios:
+
+    python benchmarks/reproduce_bench.py --against /tmp/base --rounds 14
+
 The seeds used to choose the configuration and the 20 held-out seeds measured only with the
 final one are listed in benchmarks/README.md.
 """
@@ -31,9 +39,13 @@ from __future__ import annotations
 
 import argparse
 import copy
+import json
 import os
+import subprocess
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -57,15 +69,11 @@ def _rtf(fn, sim_s: float, repeats: int) -> float:
 
 
 @njit
-def _predict_each(predict_one, fbuf, ibuf, hp, X, scr):
-    """predict_one (a 1-tuple: LWPR's first-class kernel) at every row of X, as the loop's
-    feed-forward calls it (cutoff 0.001)."""
-    y = np.empty(2)
-    s = 0.0
+def _predict_each(predict_one, fbuf, ibuf, hp, X, scr, Y):
+    """predict_one (a 1-tuple: LWPR's first-class kernel) at every row of X into the row of Y,
+    as the loop's feed-forward calls it (cutoff 0.001)."""
     for t in range(X.shape[0]):
-        predict_one[0](fbuf, ibuf, hp, X[t], 0.001, y, scr)
-        s += y[0]
-    return s
+        predict_one[0](fbuf, ibuf, hp, X[t], 0.001, Y[t], scr)
 
 
 def shared_pass_speedup(model: LWPRInverseModel, X: np.ndarray, rounds: int = 15
@@ -78,17 +86,61 @@ def shared_pass_speedup(model: LWPRInverseModel, X: np.ndarray, rounds: int = 15
     fbuf, ibuf, hp, scr = h.state
     tag = K._prediction_cache(scr[0], model.lwpr.n_in, int(ibuf[0, K.I_CAP]))[1]
     best = {1.0: np.inf, 2.0: np.inf}
-    sums = {}
+    Y = {f: np.empty((len(X), 2)) for f in best}
     for _ in range(rounds):
         for flag in best:
             tag[K.PC_SHARED] = 0.0 if flag == 1.0 else 2.0
             t0 = time.perf_counter()
-            sums[flag] = _predict_each((h.predict_one,), fbuf, ibuf, hp, X, scr)
+            _predict_each((h.predict_one,), fbuf, ibuf, hp, X, scr, Y[flag])
             best[flag] = min(best[flag], time.perf_counter() - t0)
             assert tag[K.PC_SHARED] == flag, "the outputs' geometry is not shared"
-    assert sums[1.0] == sums[2.0]  # the same predictions, bit for bit
+    assert np.array_equal(Y[1.0], Y[2.0], equal_nan=True)  # the same predictions, bit for bit
     us = {f: 1e6 * b / len(X) for f, b in best.items()}
     return us[2.0] / us[1.0], us[1.0], us[2.0]
+
+
+def _reproduce_timing(src: Path, out: Path, config: str | None) -> dict:
+    """``timing`` of results.json from `motorlearn reproduce` run on the package in ``src`` (a
+    ``src/`` folder) in a fresh process (the default configuration, or ``config``)."""
+    env = dict(os.environ, PYTHONPATH=str(src))
+    cmd = [sys.executable, "-m", "motorlearn.cli", "reproduce", "--quiet", "--out", str(out)]
+    if config is not None:
+        cmd += ["--config", str(Path(config).resolve())]
+    subprocess.run(cmd, env=env, cwd=out.parent, check=True, stdout=subprocess.DEVNULL)
+    return json.loads((out / "results.json").read_text())["timing"]
+
+
+def against(other: Path, rounds: int, config: str | None = None) -> None:
+    """This tree's `motorlearn reproduce` alternated with the one of the checkout ``other``,
+    ``rounds`` times after a warm-up run of each (the JIT caches), and the paired ratios."""
+    here = Path(__file__).resolve().parents[1] / "src"
+    there = other.resolve() / "src"
+    if not (there / "motorlearn" / "cli.py").is_file():
+        raise SystemExit(f"--against: {other} holds no src/motorlearn/cli.py")
+    rtf = {"this": [], "other": []}
+    wall = {"this": [], "other": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(rounds + 1):
+            for name, src in (("other", there), ("this", here)):
+                t = _reproduce_timing(src, Path(tmp) / f"{name}-{i}", config)
+                if i == 0:
+                    continue  # warm-up
+                rtf[name].append(t["real_time_factor"]["learning"])
+                wall[name].append(t["wall_s"])
+            if i:
+                print(f"round {i}: learning {rtf['other'][-1]:.0f}x ({other}) and "
+                      f"{rtf['this'][-1]:.0f}x (this tree), protocol {wall['other'][-1]:.2f} s "
+                      f"and {wall['this'][-1]:.2f} s", flush=True)
+    r = np.array(rtf["this"]) / np.array(rtf["other"])
+    w = np.array(wall["other"]) / np.array(wall["this"])
+    print(f"load average (1 min): {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    for name in ("other", "this"):
+        v = np.array(rtf[name])
+        print(f"learning real-time factor, {name}: {v.min():.0f}-{v.max():.0f}x, median "
+              f"{np.median(v):.0f}x")
+    print(f"paired ratio this / other over {rounds} rounds: learning {r.min():.2f}-{r.max():.2f}x, "
+          f"median {np.median(r):.2f}x; protocol wall other / this {w.min():.2f}-{w.max():.2f}x, "
+          f"median {np.median(w):.2f}x")
 
 
 def claims_table(cfg, seeds: list[int], workers: int | None = None) -> None:
@@ -158,9 +210,19 @@ def main() -> None:
     ap.add_argument("--spread", type=int, default=None, metavar="N",
                     help="run the protocol N times and print the spread of its learning "
                     "real-time factor instead")
+    ap.add_argument("--against", default=None, metavar="DIR",
+                    help="a checkout of another commit: alternate its `motorlearn reproduce` "
+                    "with this tree's and print the paired ratios instead")
+    ap.add_argument("--rounds", type=int, default=14, metavar="N",
+                    help="with --against: rounds of the two runs (default 14)")
     args = ap.parse_args()
     if args.spread is not None and args.spread < 1:
         ap.error(f"--spread must be a positive number of runs, got {args.spread}")
+    if args.rounds < 1:
+        ap.error(f"--rounds must be a positive number of rounds, got {args.rounds}")
+    if args.against is not None:
+        against(Path(args.against), args.rounds, args.config)
+        return
     cfg = load_config(args.config)
     if args.seeds:
         claims_table(cfg, [int(s) for s in args.seeds.split(",")], args.workers)

@@ -42,9 +42,14 @@ SHORT = Path(__file__).resolve().parent / "data" / "short.toml"
     ("args", "headers"),
     [
         (["reproduce_bench.py", "--config", str(SHORT), "--repeats", "1"],
-         ["x real time", "PD + LWPR learning (FEL), compiled", "ratio to PD alone"]),
+         ["x real time", "PD + LWPR learning (FEL), compiled", "ratio to PD alone",
+          "with one activation pass for both outputs", "the same predictions)"]),
         (["reproduce_bench.py", "--config", str(SHORT), "--spread", "2"],
          ["run 2: learning", "learning real-time factor over 2 runs", "of 2 at or above 200x"]),
+        pytest.param(["reproduce_bench.py", "--config", str(SHORT), "--against",
+                      str(BENCH.parent), "--rounds", "1"],
+                     ["round 1: learning", "(this tree)", "paired ratio this / other over 1 rounds"],
+                     marks=pytest.mark.slow),  # (four reproductions in fresh processes)
         (["compare_bench.py"], ["architecture", "hmm_mosaic3", "learn / PD alone"]),
     ],
 )

@@ -39,14 +39,12 @@ def _cache(m: LWPR, o: int) -> tuple[np.ndarray, ...]:
     return xn.copy(), act[0, :k].copy(), ypc.copy(), tag[: K.PC_SHARED].copy()
 
 
-@pytest.mark.parametrize("kernel", ["gaussian", "bisquare"])
-def test_a_shared_geometry_predicts_and_learns_as_each_output_alone(kernel: str) -> None:
-    X, Y = _data(4, 900)
-    shared = LWPR(3, 2, kernel=kernel, **SHARED)
-    shared.partial_fit(X[:150], Y[:150])
+def _predict_and_learn_both_ways(shared: LWPR, X: np.ndarray, Y: np.ndarray) -> None:
+    """Predict then learn each sample with the shared pass and, on a copy, with each output's
+    own pass: the predictions, caches and updates are the same, bit for bit."""
     alone = copy.deepcopy(shared)
     used = 0
-    for t in range(150, len(X)):
+    for t in range(len(X)):
         x, y = X[t], Y[t]
         cutoff = 0.3 if t % 5 == 0 else 0.001  # (above update_cutoff: q_k reused, ŷ_k not)
         _tag(alone, 0)[K.PC_SHARED] = 2.0  # each output's own pass
@@ -60,8 +58,33 @@ def test_a_shared_geometry_predicts_and_learns_as_each_output_alone(kernel: str)
         np.testing.assert_array_equal(shared.update(x, y), alone.update(x, y))
         assert _tag(shared, 0)[K.PC_SHARED] == 0.0  # the update may have changed the RFs
     assert shared.state_bytes() == alone.state_bytes()
-    assert used == len(X) - 150  # the geometry stayed one all along
+    assert used == len(X)  # the geometry stayed one all along
+
+
+@pytest.mark.parametrize("kernel", ["gaussian", "bisquare"])
+def test_a_shared_geometry_predicts_and_learns_as_each_output_alone(kernel: str) -> None:
+    X, Y = _data(4, 900)
+    shared = LWPR(3, 2, kernel=kernel, **SHARED)
+    shared.partial_fit(X[:150], Y[:150])
+    _predict_and_learn_both_ways(shared, X[150:], Y[150:])
     assert min(shared.n_rfs) > 10  # and RFs were added on the way
+
+
+@pytest.mark.parametrize("first", [0, 1])
+def test_outputs_with_different_projections_are_predicted_as_each_alone(first: int) -> None:
+    """One output needs a third PLS projection (a plane in four inputs), the other does not
+    (a function of one input): RFs whose outputs use different numbers of projections, the
+    more in output 0 or in output 1."""
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-1.0, 1.0, (2000, 4))
+    Y = np.column_stack([X @ [1.0, -0.8, 0.6, 0.9] + 0.3 * np.sin(3.0 * X[:, 0]),
+                         np.sin(2.0 * X[:, 0])]) + 0.01 * rng.standard_normal((2000, 2))
+    Y = Y if first == 0 else Y[:, ::-1].copy()
+    shared = LWPR(4, 2, update_D=False, init_D=2.0, w_gen=0.2)
+    shared.partial_fit(X[:1500], Y[:1500])
+    more = shared.rfs(first).n_proj > shared.rfs(1 - first).n_proj
+    assert more.sum() >= 3
+    _predict_and_learn_both_ways(shared, X[1500:], Y[1500:])
 
 
 def test_outputs_whose_geometry_differs_are_predicted_each_alone() -> None:
