@@ -16,7 +16,8 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
     [
         pytest.param("lwpr_bench.py", ["operation", "µs/sample", "numpy act.", "JIT", "memory:"],
                      marks=pytest.mark.slow),  # (compiles its own kernels: minutes when cold)
-        ("lwpr_cross.py", ["nMSE med", "mean predictor", "kNN", "(c) cross in 25-D"]),
+        pytest.param("lwpr_cross.py", ["nMSE med", "mean predictor", "kNN", "(c) cross in 25-D"],
+                     marks=pytest.mark.slow),  # (~90 s on a cold cache: the 2-D and 25-D kernels)
     ],
 )
 def test_benchmark_quick_runs(script, headers, tmp_path):

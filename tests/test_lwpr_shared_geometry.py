@@ -72,18 +72,18 @@ def test_a_shared_geometry_predicts_and_learns_as_each_output_alone(kernel: str)
 
 @pytest.mark.parametrize("first", [0, 1])
 def test_outputs_with_different_projections_are_predicted_as_each_alone(first: int) -> None:
-    """One output needs a third PLS projection (a plane in four inputs), the other does not
+    """One output needs a third PLS projection (a plane in three inputs), the other does not
     (a function of one input): RFs whose outputs use different numbers of projections, the
     more in output 0 or in output 1."""
-    rng = np.random.default_rng(3)
-    X = rng.uniform(-1.0, 1.0, (2000, 4))
-    Y = np.column_stack([X @ [1.0, -0.8, 0.6, 0.9] + 0.3 * np.sin(3.0 * X[:, 0]),
+    rng = np.random.default_rng(4)
+    X = rng.uniform(-1.0, 1.0, (2000, 3))
+    Y = np.column_stack([X @ [1.0, -0.8, 0.9] + 0.3 * np.sin(3.0 * X[:, 0]),
                          np.sin(2.0 * X[:, 0])]) + 0.01 * rng.standard_normal((2000, 2))
     Y = Y if first == 0 else Y[:, ::-1].copy()
-    shared = LWPR(4, 2, update_D=False, init_D=2.0, w_gen=0.2)
+    shared = LWPR(3, 2, update_D=False, init_D=4.0, w_gen=0.2)
     shared.partial_fit(X[:1500], Y[:1500])
     more = shared.rfs(first).n_proj > shared.rfs(1 - first).n_proj
-    assert more.sum() >= 3
+    assert more.sum() >= 5
     _predict_and_learn_both_ways(shared, X[1500:], Y[1500:])
 
 
