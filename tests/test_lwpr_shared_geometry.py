@@ -13,16 +13,12 @@ import pytest
 
 from motorlearn.lwpr import LWPR
 from motorlearn.lwpr import _kernels as K
+from test_lwpr_prediction_cache import _tag
 from test_lwpr_state import _data
 
 # update_D off, as the inverse model's default: both outputs create their RFs on the same
 # samples with the same metric, so their geometry stays one
 SHARED = dict(update_D=False, init_D=[6.0, 9.0, 4.0], w_gen=0.2)
-
-
-def _tag(m: LWPR, o: int) -> np.ndarray:
-    cap = int(m._ibuf[o, K.I_CAP])
-    return K._prediction_cache(m._scr[o], m.n_in, cap)[1]
 
 
 def _same(fbuf: np.ndarray, ibuf: np.ndarray, n: int) -> bool:

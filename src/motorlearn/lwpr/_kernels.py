@@ -241,6 +241,15 @@ def _cache_base(n, cap):
     return n + 2 * cap + WS_MATS * n * n + WS_VECS * n
 
 
+@njit(cache=True, inline="always")
+def _mark_cached(tag, K, cutoff):
+    """Record in ``tag`` that the prediction cache holds q_k of all K RFs at the scratch's xn
+    and ŷ_k of those above ``cutoff`` (``PC_VALID``)."""
+    tag[PC_VALID] = 1.0
+    tag[PC_K] = K
+    tag[PC_CUTOFF] = cutoff
+
+
 @njit(cache=True)
 def scratch_size(n, cap):
     """Length of one output's row of the model-owned scratch buffer (not state)."""
@@ -1909,10 +1918,8 @@ def _predict_one_pair(fbuf, ibuf, hp, x, cutoff, y, scr, nd, kind, fb, fs):
                 ypc1[k] = yp
                 ysum1 += w * yp
                 wsum1 += w
-    for tag in (tag0, tag1):
-        tag[PC_VALID] = 1.0
-        tag[PC_K] = K
-        tag[PC_CUTOFF] = cutoff
+    _mark_cached(tag0, K, cutoff)
+    _mark_cached(tag1, K, cutoff)
     y[0] = (ysum0 / wsum0) * hp[a_out] if wsum0 > 0.0 else np.nan
     y[1] = (ysum1 / wsum1) * hp[a_out + 1] if wsum1 > 0.0 else np.nan
 
@@ -1963,10 +1970,7 @@ def _predict_one(fbuf, ibuf, hp, x, cutoff, y, scr, nd):
                 ypc[k] = yp
                 ysum += w * yp
                 wsum += w
-        # the prediction cache (PC_VALID): q_k of every RF at xn, ŷ_k above the cutoff
-        tag[PC_VALID] = 1.0
-        tag[PC_K] = K
-        tag[PC_CUTOFF] = cutoff
+        _mark_cached(tag, K, cutoff)
         if wsum > 0.0:
             y[o] = (ysum / wsum) * hp[a_out + o]
         else:
