@@ -17,6 +17,9 @@ any other exception (a bug)                        1     one paragraph; the trac
 ``KeyboardInterrupt`` (Ctrl-C, SIGINT)             130   one line
 =================================================  ====  ==========================================
 
+A Ctrl-C is never lost: one that a finaliser swallowed still stops the run before its output
+folder is swapped in (:mod:`motorlearn.interrupts`).
+
 ``--debug`` adds the traceback to any of them. A closed or failing standard output or error
 (``>&-``, a closed pipe, ``/dev/full``) never gives a traceback: output that cannot be written
 is dropped, and a run that could not print its summary exits 1 (its files are complete).
@@ -42,6 +45,7 @@ from motorlearn.errors import (
     PlantDiverged,
     RunFailed,
 )
+from motorlearn.interrupts import catching_interrupts
 
 __all__ = ["SUBCOMMANDS", "Subcommand", "UsageError", "build_parser", "classify", "main"]
 
@@ -320,7 +324,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     out, err = _Tolerant(real_out), _Tolerant(real_err)
     sys.stdout, sys.stderr = out, err
     try:
-        code = _run(argv, err)
+        with catching_interrupts():
+            code = _run(argv, err)
         out.flush()
         err.flush()
     finally:

@@ -31,7 +31,9 @@ A run writes into ``--out`` (say ``runs/x``) like this:
 
 A reader therefore finds in ``runs/x`` the old complete run or the new complete run, never a
 mix (with the two-rename fallback, for the instant between the renames, no folder at all). A
-run that fails, is interrupted or is killed leaves ``runs/x`` as it was.
+run that fails, is interrupted or is killed leaves ``runs/x`` as it was. That includes a
+Ctrl-C whose ``KeyboardInterrupt`` a finaliser swallowed: the swap first calls
+:func:`motorlearn.interrupts.raise_if_interrupted`.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ from pathlib import Path
 from typing import Any
 
 from motorlearn.errors import OutputFolderBusy, OutputFolderError
+from motorlearn.interrupts import raise_if_interrupted
 
 __all__ = [
     "MANIFEST_NAME",
@@ -401,6 +404,7 @@ class RunFolder:
         with open(self.staging / MANIFEST_NAME, "rb") as f:
             os.fsync(f.fileno())
         _fsync_dir(self.staging)
+        raise_if_interrupted()  # a Ctrl-C swallowed by a finaliser still stops the run here
         self._swap()
         self.committed = True
         self.manifest = manifest

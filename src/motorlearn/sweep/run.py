@@ -19,6 +19,7 @@ from typing import Any
 
 from motorlearn.errors import ConfigError, InfeasibleConfig
 from motorlearn.experiments.files import atomic_write_text
+from motorlearn.interrupts import raise_if_interrupted
 from motorlearn.parallel import DEFAULT_RETRIES, TaskError, dask_client, run_batches
 from motorlearn.sweep.jobs import JobOutcome, execute
 from motorlearn.sweep.report import headline_metrics, make_figures, missing_metrics, write_summary
@@ -208,6 +209,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
                             bar.write(f"sweep: failed: {job.label()}: {outcome.error}",
                                       file=sys.stderr)
                     table.write()  # once for the jobs that finished together
+                    raise_if_interrupted()  # a Ctrl-C a finaliser swallowed stops here
                     bar.update(len(finished))
                     if on_row is not None:
                         for job, row in finished:

@@ -1,0 +1,117 @@
+"""A Ctrl-C is never lost, even when the ``KeyboardInterrupt`` lands in a finaliser.
+
+Python prints "Exception ignored" for an exception raised in ``__del__`` and carries on; a
+real run met this in llvmlite's finalisers and went on to replace its output folder. These
+tests raise the interrupt inside a finaliser on purpose."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+
+import pytest
+
+from motorlearn import cli
+from motorlearn.experiments.rundir import RunFolder
+from motorlearn.interrupts import catching_interrupts, interrupted, raise_if_interrupted
+from test_rundir import OUTPUTS, run_tag, write_run
+
+
+class _InterruptedFinaliser:
+    """An object whose ``__del__`` receives the SIGINT (and so swallows its exception)."""
+
+    def __init__(self) -> None:
+        self.reached_end_of_del = False
+
+    def __del__(self) -> None:
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10_000):  # bytecode for the handler to run in
+            pass
+        self.reached_end_of_del = True  # pragma: no cover (the handler raises first)
+
+
+def _swallow_an_interrupt() -> None:
+    obj = _InterruptedFinaliser()
+    del obj  # the KeyboardInterrupt is raised and swallowed inside __del__
+
+
+@pytest.fixture
+def reported(monkeypatch) -> list[BaseException]:
+    """The exceptions Python reports as "Exception ignored" (pytest's own hook replaced)."""
+    seen: list[BaseException] = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(u.exc_value))
+    return seen
+
+
+def test_a_swallowed_interrupt_is_remembered_and_raised_at_the_check(reported):
+    before, hook = signal.getsignal(signal.SIGINT), sys.unraisablehook
+    with catching_interrupts():
+        assert not interrupted()
+        raise_if_interrupted()  # nothing pending: no-op
+        _swallow_an_interrupt()  # no exception escapes the finaliser...
+        assert interrupted()  # ...but it is remembered
+        with pytest.raises(KeyboardInterrupt):
+            raise_if_interrupted()
+    assert reported == []  # the "Exception ignored" report is silenced
+    assert signal.getsignal(signal.SIGINT) is before  # the handler and the hook are restored
+    assert sys.unraisablehook is hook
+    assert not interrupted()
+    raise_if_interrupted()  # outside the block: no-op
+
+
+def test_without_the_handler_the_interrupt_is_lost(reported):
+    """What the fix is for: Python's own handler loses it (and reports it as ignored)."""
+    _swallow_an_interrupt()
+    assert not interrupted()
+    raise_if_interrupted()
+    assert [type(e) for e in reported] == [KeyboardInterrupt]
+
+
+def test_other_unraisable_exceptions_are_still_reported(reported):
+    class Broken:
+        def __del__(self) -> None:
+            raise RuntimeError("broken finaliser")
+
+    with catching_interrupts():
+        b = Broken()
+        del b
+    assert [str(e) for e in reported] == ["broken finaliser"]
+
+
+def test_a_run_folder_is_not_swapped_after_a_swallowed_interrupt(tmp_path):
+    out = tmp_path / "out"
+    write_run(out, "old")
+    with catching_interrupts(), pytest.raises(KeyboardInterrupt):
+        folder = RunFolder(out, command="test", outputs=OUTPUTS)
+        with folder as staging:
+            for n in OUTPUTS:
+                (staging / n).write_text(f"new {n}\n" * 100)
+            _swallow_an_interrupt()
+            folder.commit(seed=2, config={"tag": "new"})
+    assert run_tag(out) == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
+
+
+def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    write_run(out, "old")
+
+    def add(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--out", required=True)
+
+    def run(args: argparse.Namespace) -> int:
+        folder = RunFolder(args.out, command="demo", outputs=OUTPUTS)
+        with folder as staging:
+            for n in OUTPUTS:
+                (staging / n).write_text(f"new {n}\n" * 100)
+            _swallow_an_interrupt()
+            folder.commit(seed=2, config={"tag": "new"})
+        return 0
+
+    monkeypatch.setitem(cli.SUBCOMMANDS, "demo", cli.Subcommand("demo", "a test", add, run))
+    assert cli.main(["demo", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert err == "motorlearn demo: interrupted; the output folder was left as it was\n"
+    assert run_tag(out) == "old"
