@@ -715,7 +715,12 @@ def rf_distance_ref(row, fb, fs, k, xn, nd, diag_only, ws):
     return q
 
 
-@njit(cache=True, inline="always")
+# The two metric steps are compiled as functions of their own, not inlined into rf_update:
+# numba's IR inliner took ~45 s per input dimension on them (rf_update is inlined at two
+# sites of submodel_update), half of a cold compile of the update. They run only with
+# update_D on, once per RF update, against O(n²) work of their own, so the call costs nothing
+# measurable; with update_D off (the inverse model) they are not reached at all.
+@njit(cache=True)
 def _metric_step(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, hw, W, E, tm, nd, hp,
                  ws, diag_only, meta):  # fmt: skip
     """This library's distance-metric step of :func:`rf_update` (LWPR Table 5): the
@@ -846,7 +851,7 @@ def _metric_step(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, hw, W, 
                 row[bRR + r] = lr * row[bRR + r] + fR * sr * sr
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _metric_step_ref(row, fb, fs, k, R, w, dwdq, ddwdqdq, e, e_cv, e_cv2, h, W, E, tm, nd, hp,
                      ws, diag_only, meta):  # fmt: skip
     """The reference's distance-metric step of :func:`rf_update` (lwpr_aux_update_distance_metric
