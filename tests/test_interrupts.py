@@ -32,7 +32,7 @@ class _InterruptedFinaliser:
         self.reached_end_of_del = True  # pragma: no cover (the handler raises first)
 
 
-def _swallow_an_interrupt() -> None:
+def swallow_an_interrupt() -> None:
     obj = _InterruptedFinaliser()
     del obj  # the KeyboardInterrupt is raised and swallowed inside __del__
 
@@ -50,7 +50,7 @@ def test_a_swallowed_interrupt_is_remembered_and_raised_at_the_check(reported):
     with catching_interrupts():
         assert not interrupted()
         raise_if_interrupted()  # nothing pending: no-op
-        _swallow_an_interrupt()  # no exception escapes the finaliser...
+        swallow_an_interrupt()  # no exception escapes the finaliser...
         assert interrupted()  # ...but it is remembered
         with pytest.raises(KeyboardInterrupt):
             raise_if_interrupted()
@@ -63,7 +63,7 @@ def test_a_swallowed_interrupt_is_remembered_and_raised_at_the_check(reported):
 
 def test_without_the_handler_the_interrupt_is_lost(reported):
     """What the fix is for: Python's own handler loses it (and reports it as ignored)."""
-    _swallow_an_interrupt()
+    swallow_an_interrupt()
     assert not interrupted()
     raise_if_interrupted()
     assert [type(e) for e in reported] == [KeyboardInterrupt]
@@ -88,7 +88,7 @@ def test_a_run_folder_is_not_swapped_after_a_swallowed_interrupt(tmp_path):
         with folder as staging:
             for n in OUTPUTS:
                 (staging / n).write_text(f"new {n}\n" * 100)
-            _swallow_an_interrupt()
+            swallow_an_interrupt()
             folder.commit(seed=2, config={"tag": "new"})
     assert run_tag(out) == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
@@ -106,7 +106,7 @@ def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys)
         with folder as staging:
             for n in OUTPUTS:
                 (staging / n).write_text(f"new {n}\n" * 100)
-            _swallow_an_interrupt()
+            swallow_an_interrupt()
             folder.commit(seed=2, config={"tag": "new"})
         return 0
 

@@ -19,11 +19,13 @@ import pytest
 
 from motorlearn.cli import main
 from motorlearn.experiments.config import config_from_dict, load_config
+from motorlearn.interrupts import catching_interrupts
 from motorlearn.sweep import build_spec, dask_client, expand, run_sweep
 from motorlearn.sweep.jobs import ReproduceKind, execute
 from motorlearn.sweep.spec import parse_seeds, parse_set, parse_values
 from motorlearn.sweep.stats import bootstrap_ci, wilson_interval
 from motorlearn.sweep.table import flatten
+from test_interrupts import swallow_an_interrupt
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = Path(__file__).parent / "data" / "sweep_tiny.toml"
@@ -143,6 +145,23 @@ def test_a_worker_killed_mid_sweep_gives_the_same_complete_table(cluster, refere
     rows = _table(tmp_path)
     assert (run.n_jobs, run.n_ok, len(rows)) == (N_JOBS, N_JOBS, N_JOBS)
     assert _stable(rows) == _stable(reference[1])
+
+
+def test_a_ctrl_c_a_finaliser_swallowed_still_stops_the_sweep(cluster, tmp_path):
+    """The interrupt lands in a finaliser after the first finished job: the sweep stops at
+    its next batch (KeyboardInterrupt) with the finished rows kept, instead of running on."""
+    swallowed = []
+
+    def interrupt_once(job, row, client):
+        if not swallowed:
+            swallow_an_interrupt()  # no exception reaches the sweep...
+            swallowed.append(job.index)
+
+    with catching_interrupts(), pytest.raises(KeyboardInterrupt):
+        run_sweep(_spec(), tmp_path, scheduler=cluster, progress=False, on_row=interrupt_once,
+                  figures=False)
+    assert swallowed  # ...but it stopped the sweep
+    assert 1 <= len(_table(tmp_path)) < N_JOBS
 
 
 def _subprocess_sweep(out: Path, *extra: str) -> subprocess.Popen:
