@@ -716,8 +716,9 @@ def rf_distance_ref(row, fb, fs, k, xn, nd, diag_only, ws):
 
 
 # The two metric steps are compiled as functions of their own, not inlined into rf_update:
-# numba's IR inliner took ~45 s per input dimension on them (rf_update is inlined at two
-# sites of submodel_update), half of a cold compile of the update. They run only with
+# with them inlined (rf_update is inlined at two sites of submodel_update), numba's IR
+# inliner spent 42-50 s per input dimension on submodel_update, 10-12 s without; that was
+# over half of a cold compile of the update. They run only with
 # update_D on, once per RF update, against O(n²) work of their own, so the call costs nothing
 # measurable; with update_D off (the inverse model) they are not reached at all.
 @njit(cache=True)
