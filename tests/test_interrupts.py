@@ -20,16 +20,13 @@ from test_rundir import OUTPUTS, run_tag, write_run
 
 
 class _InterruptedFinaliser:
-    """An object whose ``__del__`` receives the SIGINT (and so swallows its exception)."""
-
-    def __init__(self) -> None:
-        self.reached_end_of_del = False
+    """An object whose ``__del__`` receives the SIGINT (and so swallows its exception; had
+    the handler run only after ``__del__``, the exception would escape ``del``)."""
 
     def __del__(self) -> None:
         os.kill(os.getpid(), signal.SIGINT)
         for _ in range(10_000):  # bytecode for the handler to run in
             pass
-        self.reached_end_of_del = True  # pragma: no cover (the handler raises first)
 
 
 def swallow_an_interrupt() -> None:
