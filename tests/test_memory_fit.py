@@ -109,6 +109,26 @@ def test_motorlearn_fit_reads_a_curve_and_writes_the_fit(tmp_path, capsys):
     res = json.loads(out.read_text())
     assert res["params"]["a_slow"] == pytest.approx(0.996, rel=1e-4)
     assert res["n_observations"] == 195
+    out.write_text("an earlier fit\n")  # the same command again replaces the file
+    assert main(["fit", "--model", "two_state", "--data", str(data), "--out", str(out)]) == 0
+    assert json.loads(out.read_text()) == res
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["curve.csv", "fit.json"]
+
+
+@pytest.mark.parametrize(("out", "match"), [
+    ("@folder", "is a folder; name the JSON file"),
+    ("", "--out: '' is not a file name"),
+    ("a\0b", "is not a file name"),
+])
+def test_motorlearn_fit_refuses_a_bad_out_before_fitting(tmp_path, capsys, out, match):
+    data = tmp_path / "curve.csv"
+    data.write_text("perturbation,adaptation\n1,0\n1,0.1\n1,0.2\n")
+    out = str(tmp_path) if out == "@folder" else out
+    assert main(["fit", "--model", "two_state", "--data", str(data), "--out", out]) == 2
+    captured = capsys.readouterr()
+    assert match in captured.err and captured.err.count("\n") == 1
+    assert captured.out == ""  # refused before the fit
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["curve.csv"]
 
 
 @pytest.mark.parametrize(

@@ -44,7 +44,8 @@ def add_fit_arguments(p: argparse.ArgumentParser) -> None:
                    choices=["differential_evolution", "grid"], help="coin: the global optimiser")
     p.add_argument("--runs", type=int, default=4, help="coin: particle filters per likelihood")
     p.add_argument("--seed", type=int, default=0, help="coin: seed of the first run and of the optimiser")
-    p.add_argument("--out", default=None, help="write the fit as JSON to this file")
+    p.add_argument("--out", dest="out_file", default=None,
+                   help="write the fit as JSON to this file (replaced atomically if it exists)")
 
 
 def _float(cell: str, column: str, row: int) -> float:
@@ -104,11 +105,22 @@ def _fixed(items: list[str]) -> dict[str, float]:
     return out
 
 
+def _out_file(raw: str) -> Path:
+    """``--out``, checked before the fit: a file to write (its folder is made), not a folder."""
+    if raw.strip() == "" or "\0" in raw:
+        raise ConfigError(f"--out: {raw!r} is not a file name")
+    out = Path(raw)
+    if out.is_dir():
+        raise ConfigError(f"--out: {raw!r} is a folder; name the JSON file to write the fit to")
+    return out
+
+
 def run_fit(args: argparse.Namespace) -> int:
     """Run ``motorlearn fit``; returns 0. Bad input raises ConfigError (exit 2 through the
     command line's error path, with a one-line message)."""
     from motorlearn.memory.fitting import fit
 
+    out = None if args.out_file is None else _out_file(args.out_file)
     data = read_curve(args.data)
     params = None if args.params is None else [s.strip() for s in args.params.split(",") if s.strip()]
     kwargs: dict[str, Any] = {}
@@ -121,9 +133,12 @@ def run_fit(args: argparse.Namespace) -> int:
     for name, value in result.params.items():
         mark = "fitted" if name in result.fitted else "fixed"
         print(f"  {name:28s} {value:<14.6g} {mark}")
-    if args.out:
-        out = Path(args.out)
+    if out is not None:
+        from motorlearn.experiments.files import atomic_write_text
+        from motorlearn.interrupts import raise_if_interrupted
+
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(result.to_dict(), indent=2) + "\n")
+        raise_if_interrupted()  # (a Ctrl-C a finaliser swallowed: the old file stays)
+        atomic_write_text(out, json.dumps(result.to_dict(), indent=2) + "\n")
         print(f"wrote {out}")
     return 0
