@@ -112,3 +112,59 @@ def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys)
     err = capsys.readouterr().err
     assert err == "motorlearn demo: interrupted; the output folder was left as it was\n"
     assert run_tag(out) == "old"
+
+
+def test_an_error_after_a_swallowed_interrupt_is_reported_as_the_interrupt(tmp_path, monkeypatch,
+                                                                           capsys):
+    """An interrupt inside numba's compiler was swallowed there and surfaced as a KeyError
+    from its next lookup: the command line reports what the user did (130), not a bug (1)."""
+    out = tmp_path / "out"
+    write_run(out, "old")
+
+    def add(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--out", required=True)
+
+    def run(args: argparse.Namespace) -> int:
+        with RunFolder(args.out, command="demo", outputs=OUTPUTS) as staging:
+            (staging / OUTPUTS[0]).write_text("new\n")
+            swallow_an_interrupt()
+            raise KeyError("(array(float64, 1d, C), float64)")
+
+    monkeypatch.setitem(cli.SUBCOMMANDS, "demo", cli.Subcommand("demo", "a test", add, run))
+    assert cli.main(["demo", "--out", str(out)]) == 130
+    assert capsys.readouterr().err == ("motorlearn demo: interrupted; the output folder was left "
+                                       "as it was\n")
+    assert cli.main(["demo", "--out", str(out), "--debug"]) == 130
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "KeyError" in err  # --debug shows what was raised
+    assert err.endswith("motorlearn demo: interrupted; the output folder was left as it was\n")
+    assert run_tag(out) == "old"
+    # without an interrupt the same error is a bug (exit 1)
+    monkeypatch.setattr(sys.modules[__name__], "swallow_an_interrupt", lambda: None)
+    assert cli.main(["demo", "--out", str(out)]) == 1
+    assert "internal error: KeyError" in capsys.readouterr().err
+
+
+def test_fit_keeps_its_old_file_after_a_swallowed_interrupt(tmp_path, monkeypatch, capsys):
+    """``motorlearn fit --out FILE`` writes its one file atomically, after the check."""
+    import motorlearn.memory.fitting as fitting
+
+    data = tmp_path / "curve.csv"
+    data.write_text("perturbation,adaptation\n" + "".join(f"1,{0.1 * i}\n" for i in range(8)))
+    out = tmp_path / "fit.json"
+    out.write_text("old\n")
+    real_fit = fitting.fit
+
+    def fit_then_interrupted(*a, **kw):
+        result = real_fit(*a, **kw)
+        swallow_an_interrupt()
+        return result
+
+    monkeypatch.setattr(fitting, "fit", fit_then_interrupted)
+    argv = ["fit", "--model", "two_state", "--data", str(data), "--out", str(out)]
+    assert cli.main(argv) == 130
+    assert out.read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["curve.csv", "fit.json"]
+    monkeypatch.setattr(fitting, "fit", real_fit)
+    assert cli.main(argv) == 0
+    assert '"model": "two_state"' in out.read_text()

@@ -18,7 +18,8 @@ any other exception (a bug)                        1     one paragraph; the trac
 =================================================  ====  ==========================================
 
 A Ctrl-C is never lost: one that a finaliser swallowed still stops the run before its output
-folder is swapped in (:mod:`motorlearn.interrupts`).
+folder is swapped in (:mod:`motorlearn.interrupts`), and any error raised after it is reported
+as the interrupt (exit 130), since the run was stopped by the user.
 
 ``--debug`` adds the traceback to any of them. A closed or failing standard output or error
 (``>&-``, a closed pipe, ``/dev/full``) never gives a traceback: output that cannot be written
@@ -45,7 +46,7 @@ from motorlearn.errors import (
     PlantDiverged,
     RunFailed,
 )
-from motorlearn.interrupts import catching_interrupts
+from motorlearn.interrupts import catching_interrupts, interrupted
 
 __all__ = ["SUBCOMMANDS", "Subcommand", "UsageError", "build_parser", "classify", "main"]
 
@@ -306,7 +307,11 @@ def _run(argv: list[str], err: Any) -> int:
         return 0 if code is None else int(code)
     except BaseException as exc:  # the one place errors become exit codes
         _close_progress_bars()
-        code, text = classify(exc, command)
+        # Any error raised after a Ctrl-C is reported as the interrupt: the user asked the run
+        # to stop, and an interrupt that lands inside numba can leave it inconsistent (a run
+        # interrupted just after taking its folder's lock has ended in a KeyError naming a
+        # kernel's argument types). --debug still shows the traceback of what was raised.
+        code, text = classify(KeyboardInterrupt() if interrupted() else exc, command)
         if debug:
             _say(err, "".join(traceback.format_exception(exc)).rstrip())
         elif code == 1 and "--debug" not in text:

@@ -11,7 +11,8 @@ stopped would go on and replace its output folder.
 :func:`raise_if_interrupted` before it swaps the new run in, so a remembered interrupt stops
 the run there, whatever swallowed the exception. While the handler is installed, a
 ``KeyboardInterrupt`` swallowed by a finaliser prints nothing (it is raised again at the next
-check), so the command line still prints its one line. Outside :func:`catching_interrupts`
+check), so the command line still prints its one line; it also reports any error raised
+after a remembered interrupt as the interrupt. Outside :func:`catching_interrupts`
 (a library call, a notebook) nothing changes and :func:`raise_if_interrupted` is a no-op.
 """
 
