@@ -1,8 +1,10 @@
-"""A Ctrl-C is never lost, even when the ``KeyboardInterrupt`` lands in a finaliser.
+"""A Ctrl-C is never lost, and never lands inside numba or llvmlite.
 
 Python prints "Exception ignored" for an exception raised in ``__del__`` and carries on; a
-real run met this in llvmlite's finalisers and went on to replace its output folder. These
-tests raise the interrupt inside a finaliser on purpose."""
+real run met this in llvmlite's finalisers and went on to replace its output folder. An
+interrupt raised inside llvmlite's lock callbacks left the lock held and the run hung for
+ever. These tests raise the interrupt inside a finaliser, inside a frame of a deferring
+package and inside llvmlite's real lock on purpose."""
 
 from __future__ import annotations
 
@@ -10,10 +12,12 @@ import argparse
 import os
 import signal
 import sys
+import threading
+import time
 
 import pytest
 
-from motorlearn import cli
+from motorlearn import cli, interrupts
 from motorlearn.experiments.rundir import RunFolder
 from motorlearn.interrupts import catching_interrupts, interrupted, raise_if_interrupted
 from test_rundir import OUTPUTS, run_tag, write_run
@@ -34,6 +38,22 @@ def swallow_an_interrupt() -> None:
     del obj  # the KeyboardInterrupt is raised and swallowed inside __del__
 
 
+def _spin_until_interrupted(limit_s: float = 10.0) -> float:
+    """Run bytecode until a KeyboardInterrupt arrives; the seconds it took (fails after
+    ``limit_s``)."""
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        while time.monotonic() - t0 < limit_s:
+            pass
+    return time.monotonic() - t0
+
+
+@pytest.fixture
+def no_retry(monkeypatch) -> None:
+    """Retries far in the future, so a test sees only the checks."""
+    monkeypatch.setattr(interrupts, "RETRY_S", 3600.0)
+
+
 @pytest.fixture
 def reported(monkeypatch) -> list[BaseException]:
     """The exceptions Python reports as "Exception ignored" (pytest's own hook replaced)."""
@@ -42,7 +62,7 @@ def reported(monkeypatch) -> list[BaseException]:
     return seen
 
 
-def test_a_swallowed_interrupt_is_remembered_and_raised_at_the_check(reported):
+def test_a_swallowed_interrupt_is_remembered_and_raised_at_the_check(reported, no_retry):
     before, hook = signal.getsignal(signal.SIGINT), sys.unraisablehook
     with catching_interrupts():
         assert not interrupted()
@@ -56,6 +76,110 @@ def test_a_swallowed_interrupt_is_remembered_and_raised_at_the_check(reported):
     assert sys.unraisablehook is hook
     assert not interrupted()
     raise_if_interrupted()  # outside the block: no-op
+
+
+def test_a_swallowed_interrupt_is_raised_again_soon(reported):
+    with catching_interrupts():
+        swallow_an_interrupt()
+        took = _spin_until_interrupted()
+    assert took < 5.0  # (RETRY_S = 0.05 s; generous for a loaded machine)
+    assert reported == []
+
+
+def _in_a_numba_frame(body):
+    """``body()`` called from a function whose module is named like one of numba's."""
+    code = compile("def call(body):\n    return body()\n", "<numba-like>", "exec")
+    namespace = {"__name__": "numba.core._a_test_module"}
+    exec(code, namespace)
+    return namespace["call"](body)
+
+
+def test_an_interrupt_inside_numba_waits_until_the_frame_returns():
+    finished = []
+
+    def body() -> None:  # the SIGINT arrives here, with a numba frame above
+        os.kill(os.getpid(), signal.SIGINT)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 0.5:  # ~10 retries
+            pass
+        finished.append(True)
+
+    with catching_interrupts():
+        try:
+            _in_a_numba_frame(body)
+        except KeyboardInterrupt:
+            pytest.fail("the interrupt was raised inside the numba frame")
+        assert finished == [True] and interrupted()
+        _spin_until_interrupted()  # raised once the numba frame has returned
+
+
+def test_an_interrupt_in_llvmlites_lock_callback_leaves_the_lock_free():
+    """llvmlite acquires its lock, then runs the registered callbacks (numba's timers among
+    them); an exception from a callback skips the release. With Python's handler the lock is
+    left held by the main thread (a run's evaluation threads then wait for it for ever); with
+    the handler, the interrupt comes after the llvmlite call, with the lock released."""
+    from llvmlite import binding as llvm
+    from llvmlite.binding import ffi
+
+    def acquired() -> None:
+        if armed:
+            armed.clear()
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(100_000):  # bytecode for the handler to run in
+                pass
+
+    def released() -> None:
+        pass
+
+    def lock_is_free() -> bool:
+        got = []
+
+        def probe() -> None:
+            ok = ffi.lib._lock._lock.acquire(timeout=2.0)
+            if ok:
+                ffi.lib._lock._lock.release()
+            got.append(ok)
+
+        t = threading.Thread(target=probe)
+        t.start()
+        t.join()
+        return got[0]
+
+    ffi.register_lock_callback(acquired, released)
+    try:
+        armed = [True]  # without the handler: the interrupt escapes the callback
+        with pytest.raises(KeyboardInterrupt):
+            llvm.get_process_triple()
+        assert not lock_is_free()
+        ffi.lib._lock._lock.release()  # (mend what Python's handler broke)
+        assert lock_is_free()
+
+        armed = [True]
+        with catching_interrupts():
+            try:
+                triple = llvm.get_process_triple()  # completes
+            except KeyboardInterrupt:
+                ffi.lib._lock._lock.release()
+                pytest.fail("the interrupt was raised inside llvmlite's lock callback")
+            assert triple and interrupted()
+            _spin_until_interrupted()
+        assert lock_is_free()
+    finally:
+        ffi.unregister_lock_callback(acquired, released)
+
+
+def test_no_interrupt_is_retried_after_the_run_ended_or_the_block():
+    before = signal.getsignal(signal.SIGINT)
+    with catching_interrupts():
+        swallow_an_interrupt()
+        interrupts.run_ended()
+        try:
+            time.sleep(0.3)  # retries would have arrived
+        except KeyboardInterrupt:
+            pytest.fail("an interrupt was retried after the run ended")
+        assert interrupted()
+    time.sleep(0.3)
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_without_the_handler_the_interrupt_is_lost(reported):
@@ -77,7 +201,7 @@ def test_other_unraisable_exceptions_are_still_reported(reported):
     assert [str(e) for e in reported] == ["broken finaliser"]
 
 
-def test_a_run_folder_is_not_swapped_after_a_swallowed_interrupt(tmp_path):
+def test_a_run_folder_is_not_swapped_after_a_swallowed_interrupt(tmp_path, no_retry):
     out = tmp_path / "out"
     write_run(out, "old")
     with catching_interrupts(), pytest.raises(KeyboardInterrupt):
@@ -91,7 +215,7 @@ def test_a_run_folder_is_not_swapped_after_a_swallowed_interrupt(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
 
 
-def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys):
+def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys, no_retry):
     out = tmp_path / "out"
     write_run(out, "old")
 
@@ -145,7 +269,8 @@ def test_an_error_after_a_swallowed_interrupt_is_reported_as_the_interrupt(tmp_p
     assert "internal error: KeyError" in capsys.readouterr().err
 
 
-def test_fit_keeps_its_old_file_after_a_swallowed_interrupt(tmp_path, monkeypatch, capsys):
+def test_fit_keeps_its_old_file_after_a_swallowed_interrupt(tmp_path, monkeypatch, capsys,
+                                                             no_retry):
     """``motorlearn fit --out FILE`` writes its one file atomically, after the check."""
     import motorlearn.memory.fitting as fitting
 

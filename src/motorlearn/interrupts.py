@@ -1,37 +1,89 @@
-"""Ctrl-C that is never lost.
+"""Ctrl-C that is never lost, and never lands inside numba.
 
 Python's own SIGINT handler raises ``KeyboardInterrupt`` wherever the main thread happens to
-be. If that is inside a finaliser (a ``__del__`` or a weakref callback; numba's and
-llvmlite's objects have them, so it happens in a real run), the interpreter prints
-"Exception ignored" and the program carries on as if nothing had been pressed: a run the user
-stopped would go on and replace its output folder.
+be. Two places make that harmful in a real run:
 
-:func:`catching_interrupts` (used by the command line) installs a handler that first
-*remembers* the interrupt and then raises as before. A run folder calls
-:func:`raise_if_interrupted` before it swaps the new run in, so a remembered interrupt stops
-the run there, whatever swallowed the exception. While the handler is installed, a
-``KeyboardInterrupt`` swallowed by a finaliser prints nothing (it is raised again at the next
-check), so the command line still prints its one line; it also reports any error raised
-after a remembered interrupt as the interrupt. Outside :func:`catching_interrupts`
-(a library call, a notebook) nothing changes and :func:`raise_if_interrupted` is a no-op.
+- **Inside numba or llvmlite.** Their locks and caches are not safe against an exception
+  raised at an arbitrary bytecode. llvmlite's lock runs numba's callbacks after it has
+  acquired its lock and before it releases it; an interrupt inside such a callback leaves the
+  lock held by the main thread, which then waits in its cleanup for the evaluation threads,
+  which wait for that lock: the run hangs for ever. An interrupt during numba's typing has
+  also ended in a ``KeyError`` from numba naming a kernel's argument types.
+- **Inside a finaliser** (a ``__del__`` or a weakref callback; numba's and llvmlite's objects
+  have them). The interpreter prints "Exception ignored" and the program carries on as if
+  nothing had been pressed: a run the user stopped would go on and replace its output folder.
+
+:func:`catching_interrupts` (used by the command line) installs a handler that *remembers*
+the interrupt and raises ``KeyboardInterrupt`` only when no frame of numba or llvmlite is on
+the main thread's stack. Otherwise it sends itself the signal again every
+:data:`RETRY_S` seconds until the main thread is back in other code (a compiled kernel runs
+without the interpreter, so the interrupt takes effect when it returns; a numba compilation
+when it finishes, which on a cold first run can take a minute). A ``KeyboardInterrupt`` that
+a finaliser swallowed is not reported as "Exception ignored" but raised again the same way.
+As a last guard, a run folder calls :func:`raise_if_interrupted` before it swaps the new run
+in, and the command line reports any error raised after a remembered interrupt as the
+interrupt. Outside :func:`catching_interrupts` (a library call, a notebook) nothing changes
+and :func:`raise_if_interrupted` is a no-op.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
 from collections.abc import Iterator
+from types import FrameType
 from typing import Any
 
-__all__ = ["catching_interrupts", "interrupted", "raise_if_interrupted"]
+__all__ = ["DEFERRING_PACKAGES", "RETRY_S", "catching_interrupts", "interrupted",
+           "raise_if_interrupted", "run_ended"]
 
-_state = {"pending": False}
+DEFERRING_PACKAGES = ("numba", "llvmlite")
+"""Top-level packages inside which an interrupt waits until the main thread has left them."""
+
+RETRY_S = 0.05
+"""Seconds between attempts to deliver a deferred (or swallowed) interrupt."""
+
+_state: dict[str, Any] = {"pending": False, "active": False, "timer": None}
+_lock = threading.Lock()  # guards "active" and "timer" against the retry thread
 
 
-def _on_sigint(signum: int, frame: Any) -> None:
+def _inside_deferring_package(frame: FrameType | None) -> bool:
+    """Whether a frame of :data:`DEFERRING_PACKAGES` is on the stack ending at ``frame``."""
+    while frame is not None:
+        name = frame.f_globals.get("__name__")
+        if isinstance(name, str) and name.partition(".")[0] in DEFERRING_PACKAGES:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _resend() -> None:
+    with _lock:
+        _state["timer"] = None
+        if _state["active"]:
+            os.kill(os.getpid(), signal.SIGINT)
+
+
+def _retry_later() -> None:
+    """Deliver the interrupt again in :data:`RETRY_S` seconds (one retry outstanding)."""
+    with _lock:
+        if _state["active"] and _state["timer"] is None:
+            timer = threading.Timer(RETRY_S, _resend)
+            timer.daemon = True
+            _state["timer"] = timer
+            timer.start()
+
+
+def _on_sigint(signum: int, frame: FrameType | None) -> None:
+    if not _state["active"]:  # (a retry delivered as the block ends: already handled)
+        return
     _state["pending"] = True
+    if _inside_deferring_package(frame):
+        _retry_later()
+        return
     raise KeyboardInterrupt
 
 
@@ -40,34 +92,55 @@ def interrupted() -> bool:
     return _state["pending"]
 
 
+def _deactivate() -> None:
+    with _lock:
+        _state["active"] = False
+        timer, _state["timer"] = _state["timer"], None
+    if timer is not None:
+        timer.cancel()
+
+
+def run_ended() -> None:
+    """The run inside :func:`catching_interrupts` has ended (returned or raised): from now
+    until the block ends, SIGINT is ignored and no retry is sent, so none lands in the report
+    of how it ended. :func:`interrupted` still tells whether one arrived."""
+    _deactivate()
+
+
 def raise_if_interrupted() -> None:
     """Raise ``KeyboardInterrupt`` if a SIGINT arrived (even one whose exception a finaliser
-    swallowed); otherwise nothing."""
+    swallowed, or one still waiting to leave numba); otherwise nothing."""
     if _state["pending"]:
         raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
 def catching_interrupts() -> Iterator[None]:
-    """Within the block, SIGINT is remembered as well as raised (see the module docstring).
+    """Within the block, SIGINT is remembered, kept out of numba and llvmlite, and raised
+    again if a finaliser swallows it (see the module docstring).
 
     Only the main thread can install signal handlers; elsewhere the block changes nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    _state["pending"] = False
+    _state["active"] = True
     previous_handler = signal.signal(signal.SIGINT, _on_sigint)
     previous_hook = sys.unraisablehook
 
     def hook(unraisable: Any) -> None:
         if isinstance(unraisable.exc_value, KeyboardInterrupt) and _state["pending"]:
-            return  # remembered; raised again at the next check
+            _retry_later()  # raised again once out of the finaliser
+            return
         previous_hook(unraisable)
 
     sys.unraisablehook = hook
-    _state["pending"] = False
     try:
         yield
     finally:
+        _deactivate()
+        # (signal.signal runs any SIGINT already delivered first, with the handler above,
+        # which ignores it now that the block is inactive)
         signal.signal(signal.SIGINT, previous_handler)
         sys.unraisablehook = previous_hook
         _state["pending"] = False
