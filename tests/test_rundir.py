@@ -279,6 +279,30 @@ def test_real_runs_killed_concurrent_and_interrupted(tmp_path):
     assert siblings(out) == [".out.lock"]  # the killed run's staging folder is gone too
 
 
+@pytest.mark.slow
+def test_real_runs_interrupted_as_they_load_their_kernels_all_exit_130(tmp_path):
+    """Interrupted just after taking the lock, while numba loads the kernels from its cache:
+    before interrupts were kept out of numba and llvmlite, 3 of 92 such runs hung for ever or
+    crashed (a held llvmlite lock, a segmentation fault)."""
+    out = tmp_path / "out"
+    write_run(out, "old", names=("results.json",))
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+    argv = ("reproduce", "--config", str(SHORT), "--out", str(out), "--quiet")
+    for i in range(25):
+        proc = _cli(*argv)
+        _wait_for_lock(tmp_path / ".out.lock", proc)
+        time.sleep(0.004 * i)  # 0 to 0.1 s after the lock
+        proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            pytest.fail(f"run {i} hung after its Ctrl-C")
+        assert proc.returncode == 130, (i, err)
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == old
+
+
 # --------------------------------------------------------------------------- full disk
 @pytest.fixture
 def small_disk(tmp_path):

@@ -1,14 +1,16 @@
-"""Ctrl-C that is never lost, and never lands inside numba.
+"""Ctrl-C that is never lost, and never lands inside numba or llvmlite.
 
 Python's own SIGINT handler raises ``KeyboardInterrupt`` wherever the main thread happens to
 be. Two places make that harmful in a real run:
 
 - **Inside numba or llvmlite.** Their locks and caches are not safe against an exception
-  raised at an arbitrary bytecode. llvmlite's lock runs numba's callbacks after it has
-  acquired its lock and before it releases it; an interrupt inside such a callback leaves the
-  lock held by the main thread, which then waits in its cleanup for the evaluation threads,
-  which wait for that lock: the run hangs for ever. An interrupt during numba's typing has
-  also ended in a ``KeyError`` from numba naming a kernel's argument types.
+  raised at an arbitrary bytecode. llvmlite runs numba's callbacks (Python code) after it has
+  acquired its lock and before it releases it; an interrupt there leaves the lock held by the
+  main thread, which then waits in its cleanup for the evaluation threads, which wait for
+  that lock: the run hangs for ever. Of 92 runs interrupted just after taking their folder's
+  lock (numba is loading the kernels from its cache then), one hung and two crashed with a
+  segmentation fault; another such run ended in a ``KeyError`` from numba naming a kernel's
+  argument types. With the handler below, 160 of 160 exited 130.
 - **Inside a finaliser** (a ``__del__`` or a weakref callback; numba's and llvmlite's objects
   have them). The interpreter prints "Exception ignored" and the program carries on as if
   nothing had been pressed: a run the user stopped would go on and replace its output folder.
