@@ -86,34 +86,62 @@ def test_a_swallowed_interrupt_is_raised_again_soon(reported):
     assert reported == []
 
 
-def _in_a_numba_frame(body):
-    """``body()`` called from a function whose module is named like one of numba's."""
-    code = compile("def call(body):\n    return body()\n", "<numba-like>", "exec")
-    namespace = {"__name__": "numba.core._a_test_module"}
+def _in_a_frame_of(module: str, body):
+    """``body()`` called from a function whose module is named ``module``."""
+    code = compile("def call(body):\n    return body()\n", f"<{module}>", "exec")
+    namespace = {"__name__": module}
     exec(code, namespace)
     return namespace["call"](body)
 
 
-def test_an_interrupt_inside_numba_waits_until_the_frame_returns():
-    finished = []
+def _interrupt_and_spin(seconds: float, finished: list) -> None:
+    os.kill(os.getpid(), signal.SIGINT)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        pass
+    finished.append(True)
 
-    def body() -> None:  # the SIGINT arrives here, with a numba frame above
-        os.kill(os.getpid(), signal.SIGINT)
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < 0.5:  # ~10 retries
-            pass
-        finished.append(True)
 
+@pytest.mark.parametrize("module", ["numba.core._a_test_module", "numba.core.compiler_lock",
+                                    "numba.core.event", "llvmlite.binding._a_test_module"])
+def test_an_interrupt_inside_numba_or_llvmlite_waits_until_the_frame_returns(module):
+    finished: list = []
     with catching_interrupts():
-        try:
-            _in_a_numba_frame(body)
+        try:  # 0.5 s: ~10 retries, inside the grace period
+            _in_a_frame_of(module, lambda: _interrupt_and_spin(0.5, finished))
         except KeyboardInterrupt:
-            pytest.fail("the interrupt was raised inside the numba frame")
+            pytest.fail(f"the interrupt was raised inside {module}")
         assert finished == [True] and interrupted()
-        _spin_until_interrupted()  # raised once the numba frame has returned
+        _spin_until_interrupted()  # raised once the frame has returned
 
 
-def test_an_interrupt_in_llvmlites_lock_callback_leaves_the_lock_free():
+@pytest.mark.parametrize(("module", "raised_inside"), [
+    ("numba.core._a_test_module", True),  # a long compilation is stopped after the grace
+    ("numba.core.compiler_lock", False),  # never inside numba's lock or llvmlite
+    ("llvmlite.binding._a_test_module", False),
+])
+def test_past_the_grace_an_interrupt_is_raised_inside_numba_but_not_its_locks(
+        monkeypatch, module, raised_inside):
+    monkeypatch.setattr(interrupts, "GRACE_S", 0.2)
+    finished: list = []
+    with catching_interrupts():
+        t0 = time.monotonic()
+        try:
+            _in_a_frame_of(module, lambda: _interrupt_and_spin(1.5, finished))
+            inside = False
+        except KeyboardInterrupt:
+            inside = True
+        took = time.monotonic() - t0
+        if not inside:
+            _spin_until_interrupted()
+    assert inside is raised_inside
+    if raised_inside:
+        assert 0.2 <= took < 1.5 and finished == []
+    else:
+        assert finished == [True]
+
+
+def test_an_interrupt_in_llvmlites_lock_callback_leaves_the_lock_free(monkeypatch):
     """llvmlite acquires its lock, then runs the registered callbacks (numba's timers among
     them); an exception from a callback skips the release. With Python's handler the lock is
     left held by the main thread (a run's evaluation threads then wait for it for ever); with
@@ -145,6 +173,7 @@ def test_an_interrupt_in_llvmlites_lock_callback_leaves_the_lock_free():
         t.join()
         return got[0]
 
+    monkeypatch.setattr(interrupts, "GRACE_S", 0.0)  # llvmlite is deferred whatever the grace
     ffi.register_lock_callback(acquired, released)
     try:
         armed = [True]  # without the handler: the interrupt escapes the callback

@@ -282,7 +282,7 @@ def test_real_runs_killed_concurrent_and_interrupted(tmp_path):
 @pytest.mark.slow
 def test_real_runs_interrupted_as_they_load_their_kernels_all_exit_130(tmp_path):
     """Interrupted just after taking the lock, while numba loads the kernels from its cache:
-    before interrupts were kept out of numba and llvmlite, 3 of 92 such runs hung for ever or
+    before interrupts were kept out of llvmlite and numba's lock, 3 of 92 such runs hung or
     crashed (a held llvmlite lock, a segmentation fault)."""
     out = tmp_path / "out"
     write_run(out, "old", names=("results.json",))

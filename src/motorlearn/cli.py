@@ -17,10 +17,10 @@ any other exception (a bug)                        1     one paragraph; the trac
 ``KeyboardInterrupt`` (Ctrl-C, SIGINT)             130   one line
 =================================================  ====  ==========================================
 
-A Ctrl-C is never lost and never raised inside numba or llvmlite (:mod:`motorlearn.interrupts`):
-one that a finaliser swallowed still stops the run before its output folder is swapped in,
-and any error raised after it is reported as the interrupt (exit 130), since the run was
-stopped by the user.
+A Ctrl-C is never lost, and never raised inside llvmlite or numba's compiler lock
+(:mod:`motorlearn.interrupts`): one that a finaliser swallowed still stops the run before its
+output folder is swapped in, and any error raised after it is reported as the interrupt
+(exit 130), since the run was stopped by the user.
 
 ``--debug`` adds the traceback to any of them. A closed or failing standard output or error
 (``>&-``, a closed pipe, ``/dev/full``) never gives a traceback: output that cannot be written
@@ -311,9 +311,9 @@ def _run(argv: list[str], err: Any) -> int:
         run_ended()  # (no retried interrupt lands in the report below)
         _close_progress_bars()
         # Any error raised after a Ctrl-C is reported as the interrupt: the user asked the run
-        # to stop, and what an interrupt breaks on its way out is not a bug to report (before
-        # interrupts were kept out of numba, one just after a run took its folder's lock
-        # ended in a KeyError from numba). --debug still shows the traceback of what was raised.
+        # to stop, and what an interrupt breaks on its way out is not a bug to report (one
+        # raised inside numba, just after a run took its folder's lock, ended in a KeyError
+        # from numba). --debug still shows the traceback of what was raised.
         code, text = classify(KeyboardInterrupt() if interrupted() else exc, command)
         if debug:
             _say(err, "".join(traceback.format_exception(exc)).rstrip())

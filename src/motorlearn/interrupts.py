@@ -10,18 +10,20 @@ be. Two places make that harmful in a real run:
   that lock: the run hangs for ever. Of 92 runs interrupted just after taking their folder's
   lock (numba is loading the kernels from its cache then), one hung and two crashed with a
   segmentation fault; another such run ended in a ``KeyError`` from numba naming a kernel's
-  argument types. With the handler below, 160 of 160 exited 130.
+  argument types. With the handler below, 100 of 100 exited 130.
 - **Inside a finaliser** (a ``__del__`` or a weakref callback; numba's and llvmlite's objects
   have them). The interpreter prints "Exception ignored" and the program carries on as if
   nothing had been pressed: a run the user stopped would go on and replace its output folder.
 
 :func:`catching_interrupts` (used by the command line) installs a handler that *remembers*
-the interrupt and raises ``KeyboardInterrupt`` only when no frame of numba or llvmlite is on
-the main thread's stack. Otherwise it sends itself the signal again every
-:data:`RETRY_S` seconds until the main thread is back in other code (a compiled kernel runs
-without the interpreter, so the interrupt takes effect when it returns; a numba compilation
-when it finishes, which on a cold first run can take a minute). A ``KeyboardInterrupt`` that
-a finaliser swallowed is not reported as "Exception ignored" but raised again the same way.
+the interrupt and raises ``KeyboardInterrupt`` only where it is safe. With a frame of
+llvmlite or of numba's compiler lock on the main thread's stack it sends itself the signal
+again every :data:`RETRY_S` seconds until the main thread has left them; inside the rest of
+numba it waits the same way, but for at most :data:`GRACE_S` seconds, so that a cold
+compilation (up to a minute) is still stopped within seconds (the run ends then; its
+evaluation threads finish their movement first). A compiled kernel runs without the interpreter, so an interrupt takes
+effect when it returns. A ``KeyboardInterrupt`` that a finaliser swallowed is not reported
+as "Exception ignored" but raised again the same way.
 As a last guard, a run folder calls :func:`raise_if_interrupted` before it swaps the new run
 in, and the command line reports any error raised after a remembered interrupt as the
 interrupt. Outside :func:`catching_interrupts` (a library call, a notebook) nothing changes
@@ -35,31 +37,47 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from types import FrameType
 from typing import Any
 
-__all__ = ["DEFERRING_PACKAGES", "RETRY_S", "catching_interrupts", "interrupted",
-           "raise_if_interrupted", "run_ended"]
+__all__ = ["ALWAYS_DEFERRING", "DEFERRING", "GRACE_S", "RETRY_S", "catching_interrupts",
+           "interrupted", "raise_if_interrupted", "run_ended"]
 
-DEFERRING_PACKAGES = ("numba", "llvmlite")
-"""Top-level packages inside which an interrupt waits until the main thread has left them."""
+ALWAYS_DEFERRING = ("llvmlite", "numba.core.compiler_lock", "numba.core.event")
+"""Modules (and their submodules) an interrupt always waits to leave: llvmlite, numba's
+compiler lock and the events its lock callbacks send."""
+
+DEFERRING = ("numba",)
+"""Modules an interrupt waits to leave for at most :data:`GRACE_S` seconds: the rest of numba,
+whose caches an interrupt can leave inconsistent but whose compilations can take a minute."""
+
+GRACE_S = 2.0
+"""Seconds an interrupt waits inside :data:`DEFERRING` before it is raised there."""
 
 RETRY_S = 0.05
 """Seconds between attempts to deliver a deferred (or swallowed) interrupt."""
 
-_state: dict[str, Any] = {"pending": False, "active": False, "timer": None}
+_state: dict[str, Any] = {"pending": False, "active": False, "timer": None, "since": None}
 _lock = threading.Lock()  # guards "active" and "timer" against the retry thread
 
 
-def _inside_deferring_package(frame: FrameType | None) -> bool:
-    """Whether a frame of :data:`DEFERRING_PACKAGES` is on the stack ending at ``frame``."""
-    while frame is not None:
+def _in(name: str, modules: tuple[str, ...]) -> bool:
+    return any(name == m or name.startswith(m + ".") for m in modules)
+
+
+def _deferring_frames(frame: FrameType | None) -> tuple[bool, bool]:
+    """(a frame of :data:`ALWAYS_DEFERRING`, a frame of :data:`DEFERRING`) on the stack
+    ending at ``frame``."""
+    always = deferring = False
+    while frame is not None and not always:
         name = frame.f_globals.get("__name__")
-        if isinstance(name, str) and name.partition(".")[0] in DEFERRING_PACKAGES:
-            return True
+        if isinstance(name, str):
+            always = _in(name, ALWAYS_DEFERRING)
+            deferring = deferring or _in(name, DEFERRING)
         frame = frame.f_back
-    return False
+    return always, deferring
 
 
 def _resend() -> None:
@@ -83,9 +101,14 @@ def _on_sigint(signum: int, frame: FrameType | None) -> None:
     if not _state["active"]:  # (a retry delivered as the block ends: already handled)
         return
     _state["pending"] = True
-    if _inside_deferring_package(frame):
+    always, deferring = _deferring_frames(frame)
+    now = time.monotonic()
+    if _state["since"] is None:
+        _state["since"] = now
+    if always or (deferring and now - _state["since"] < GRACE_S):
         _retry_later()
         return
+    _state["since"] = None
     raise KeyboardInterrupt
 
 
@@ -126,6 +149,7 @@ def catching_interrupts() -> Iterator[None]:
         yield
         return
     _state["pending"] = False
+    _state["since"] = None
     _state["active"] = True
     previous_handler = signal.signal(signal.SIGINT, _on_sigint)
     previous_hook = sys.unraisablehook
