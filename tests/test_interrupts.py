@@ -86,12 +86,13 @@ def test_a_swallowed_interrupt_is_raised_again_soon(reported):
     assert reported == []
 
 
-def _in_a_frame_of(module: str, body):
-    """``body()`` called from a function whose module is named ``module``."""
-    code = compile("def call(body):\n    return body()\n", f"<{module}>", "exec")
+def _in_a_frame_of(where: str, body):
+    """``body()`` called from function ``where`` = "module:function"."""
+    module, function = where.split(":")
+    code = compile(f"def {function}(body):\n    return body()\n", f"<{module}>", "exec")
     namespace = {"__name__": module}
     exec(code, namespace)
-    return namespace["call"](body)
+    return namespace[function](body)
 
 
 def _interrupt_and_spin(seconds: float, finished: list) -> None:
@@ -102,8 +103,10 @@ def _interrupt_and_spin(seconds: float, finished: list) -> None:
     finished.append(True)
 
 
-@pytest.mark.parametrize("module", ["numba.core._a_test_module", "numba.core.compiler_lock",
-                                    "numba.core.event", "llvmlite.binding._a_test_module"])
+@pytest.mark.parametrize("module", ["numba.core._a_test_module:compile",
+                                    "numba.core.compiler_lock:acquire",
+                                    "numba.core.event:broadcast",
+                                    "llvmlite.binding._a_test_module:call"])
 def test_an_interrupt_inside_numba_or_llvmlite_waits_until_the_frame_returns(module):
     finished: list = []
     with catching_interrupts():
@@ -116,9 +119,12 @@ def test_an_interrupt_inside_numba_or_llvmlite_waits_until_the_frame_returns(mod
 
 
 @pytest.mark.parametrize(("module", "raised_inside"), [
-    ("numba.core._a_test_module", True),  # a long compilation is stopped after the grace
-    ("numba.core.compiler_lock", False),  # never inside numba's lock or llvmlite
-    ("llvmlite.binding._a_test_module", False),
+    ("numba.core._a_test_module:compile", True),  # a long compilation: stopped after the grace
+    # the wrapper that holds numba's compiler lock for a whole compilation: the same
+    ("numba.core.compiler_lock:_acquire_compile_lock", True),
+    ("numba.core.compiler_lock:acquire", False),  # never while taking or freeing the lock,
+    ("numba.core.compiler_lock:__exit__", False),
+    ("llvmlite.binding._a_test_module:call", False),  # nor inside llvmlite
 ])
 def test_past_the_grace_an_interrupt_is_raised_inside_numba_but_not_its_locks(
         monkeypatch, module, raised_inside):

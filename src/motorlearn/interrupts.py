@@ -1,4 +1,4 @@
-"""Ctrl-C that is never lost, and never lands inside numba or llvmlite.
+"""Ctrl-C that is never lost, and never lands inside llvmlite or numba's compiler lock.
 
 Python's own SIGINT handler raises ``KeyboardInterrupt`` wherever the main thread happens to
 be. Two places make that harmful in a real run:
@@ -17,17 +17,18 @@ be. Two places make that harmful in a real run:
 
 :func:`catching_interrupts` (used by the command line) installs a handler that *remembers*
 the interrupt and raises ``KeyboardInterrupt`` only where it is safe. With a frame of
-llvmlite or of numba's compiler lock on the main thread's stack it sends itself the signal
-again every :data:`RETRY_S` seconds until the main thread has left them; inside the rest of
-numba it waits the same way, but for at most :data:`GRACE_S` seconds, so that a cold
-compilation (up to a minute) is still stopped within seconds (the run ends then; its
-evaluation threads finish their movement first). A compiled kernel runs without the interpreter, so an interrupt takes
-effect when it returns. A ``KeyboardInterrupt`` that a finaliser swallowed is not reported
-as "Exception ignored" but raised again the same way.
-As a last guard, a run folder calls :func:`raise_if_interrupted` before it swaps the new run
-in, and the command line reports any error raised after a remembered interrupt as the
-interrupt. Outside :func:`catching_interrupts` (a library call, a notebook) nothing changes
-and :func:`raise_if_interrupted` is a no-op.
+:data:`ALWAYS_DEFERRING` (llvmlite's binding, the taking and freeing of numba's compiler
+lock) on the main thread's stack, it sends itself the signal again every :data:`RETRY_S`
+seconds until the main thread has left them. Inside the rest of numba it waits the same way,
+but for at most :data:`GRACE_S` seconds, so that a cold compilation (up to two minutes) is
+still stopped within seconds; the run ends then, its evaluation threads finishing their
+movement first. A compiled kernel runs without the interpreter, so an interrupt takes effect
+when it returns. A ``KeyboardInterrupt`` that a finaliser swallowed is not reported as
+"Exception ignored" but raised again the same way. As a last guard, a run folder calls
+:func:`raise_if_interrupted` before it swaps the new run in, and the command line reports any
+error raised after a remembered interrupt as the interrupt. Outside
+:func:`catching_interrupts` (a library call, a notebook) nothing changes and
+:func:`raise_if_interrupted` is a no-op.
 """
 
 from __future__ import annotations
@@ -38,16 +39,22 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from types import FrameType
 from typing import Any
 
 __all__ = ["ALWAYS_DEFERRING", "DEFERRING", "GRACE_S", "RETRY_S", "catching_interrupts",
            "interrupted", "raise_if_interrupted", "run_ended"]
 
-ALWAYS_DEFERRING = ("llvmlite", "numba.core.compiler_lock", "numba.core.event")
-"""Modules (and their submodules) an interrupt always waits to leave: llvmlite, numba's
-compiler lock and the events its lock callbacks send."""
+ALWAYS_DEFERRING: dict[str, tuple[str, ...] | None] = {
+    "llvmlite.binding": None,
+    "numba.core.event": None,
+    "numba.core.compiler_lock": ("acquire", "release", "__enter__", "__exit__"),
+}
+"""Code an interrupt always waits to leave: module (and its submodules) → the functions in
+it (None: all). llvmlite's binding to LLVM (its lock, its objects' finalisers), the events
+numba's callbacks send from inside that lock, and the taking and freeing of numba's compiler
+lock (not the wrapper that holds it during a whole compilation)."""
 
 DEFERRING = ("numba",)
 """Modules an interrupt waits to leave for at most :data:`GRACE_S` seconds: the rest of numba,
@@ -63,8 +70,17 @@ _state: dict[str, Any] = {"pending": False, "active": False, "timer": None, "sin
 _lock = threading.Lock()  # guards "active" and "timer" against the retry thread
 
 
-def _in(name: str, modules: tuple[str, ...]) -> bool:
-    return any(name == m or name.startswith(m + ".") for m in modules)
+def _in(name: str, modules: Iterable[str]) -> str | None:
+    """The entry of ``modules`` that module ``name`` is or is inside, or None."""
+    return next((m for m in modules if name == m or name.startswith(m + ".")), None)
+
+
+def _always_deferring(frame: FrameType, name: str) -> bool:
+    module = _in(name, ALWAYS_DEFERRING)
+    if module is None:
+        return False
+    functions = ALWAYS_DEFERRING[module]
+    return functions is None or frame.f_code.co_name in functions
 
 
 def _deferring_frames(frame: FrameType | None) -> tuple[bool, bool]:
@@ -74,8 +90,8 @@ def _deferring_frames(frame: FrameType | None) -> tuple[bool, bool]:
     while frame is not None and not always:
         name = frame.f_globals.get("__name__")
         if isinstance(name, str):
-            always = _in(name, ALWAYS_DEFERRING)
-            deferring = deferring or _in(name, DEFERRING)
+            always = _always_deferring(frame, name)
+            deferring = deferring or _in(name, DEFERRING) is not None
         frame = frame.f_back
     return always, deferring
 
