@@ -10,7 +10,8 @@ be. Two places make that harmful in a real run:
   that lock: the run hangs for ever. Of 92 runs interrupted just after taking their folder's
   lock (numba is loading the kernels from its cache then), one hung and two crashed with a
   segmentation fault; another such run ended in a ``KeyError`` from numba naming a kernel's
-  argument types. With the handler below, 100 of 100 exited 130.
+  argument types. With the handler below, 100 of 100 exited 130 (and 160 of 160 with an earlier
+  form of it that waited inside all of numba).
 - **Inside a finaliser** (a ``__del__`` or a weakref callback; numba's and llvmlite's objects
   have them). The interpreter prints "Exception ignored" and the program carries on as if
   nothing had been pressed: a run the user stopped would go on and replace its output folder.
