@@ -1,4 +1,5 @@
-"""A Ctrl-C is never lost, and never lands inside numba or llvmlite.
+"""A Ctrl-C is never lost, never lands inside llvmlite or numba's compiler lock, and inside
+the rest of numba only after a grace period.
 
 Python prints "Exception ignored" for an exception raised in ``__del__`` and carries on; a
 real run met this in llvmlite's finalisers and went on to replace its output folder. An
@@ -275,8 +276,8 @@ def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys,
 
 def test_an_error_after_a_swallowed_interrupt_is_reported_as_the_interrupt(tmp_path, monkeypatch,
                                                                            capsys):
-    """An interrupt inside numba's compiler was swallowed there and surfaced as a KeyError
-    from its next lookup: the command line reports what the user did (130), not a bug (1)."""
+    """A run interrupted inside numba once ended in a KeyError from numba: the command line
+    reports what the user did (130), not a bug (1)."""
     out = tmp_path / "out"
     write_run(out, "old")
 
