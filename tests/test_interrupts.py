@@ -3,8 +3,7 @@ the rest of numba only after a grace period.
 
 Python prints "Exception ignored" for an exception raised in ``__del__`` and carries on; a
 real run met this in llvmlite's finalisers and went on to replace its output folder. An
-interrupt raised inside llvmlite's lock callbacks left the lock held and the run hung for
-ever. These tests raise the interrupt inside a finaliser, inside a frame of a deferring
+interrupt raised while llvmlite was taking its lock left it held and the run hung for ever. These tests raise the interrupt inside a finaliser, inside a frame of a deferring
 package and inside llvmlite's real lock on purpose."""
 
 from __future__ import annotations
