@@ -203,6 +203,19 @@ def test_an_interrupt_in_llvmlites_lock_callback_leaves_the_lock_free(monkeypatc
         ffi.unregister_lock_callback(acquired, released)
 
 
+def test_an_ignored_sigint_stays_ignored():
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with catching_interrupts():
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)
+            assert not interrupted()
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
 def test_no_interrupt_is_retried_after_the_run_ended_or_the_block():
     before = signal.getsignal(signal.SIGINT)
     with catching_interrupts():

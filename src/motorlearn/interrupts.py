@@ -161,8 +161,11 @@ def catching_interrupts() -> Iterator[None]:
     """Within the block, SIGINT is remembered, kept out of numba and llvmlite, and raised
     again if a finaliser swallows it (see the module docstring).
 
-    Only the main thread can install signal handlers; elsewhere the block changes nothing."""
-    if threading.current_thread() is not threading.main_thread():
+    Only the main thread can install signal handlers; elsewhere the block changes nothing. So
+    it does where SIGINT is ignored (a job a shell script started in the background):
+    the interrupt is not the process's to take."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
         yield
         return
     _state["pending"] = False
