@@ -216,6 +216,34 @@ def test_an_ignored_sigint_stays_ignored():
         signal.signal(signal.SIGINT, before)
 
 
+class _TimedLock:
+    """The module's lock, refusing to wait more than 2 s (a deadlock fails, not hangs)."""
+
+    def __init__(self, lock) -> None:
+        self._lock = lock
+
+    def __enter__(self) -> None:
+        if not self._lock.acquire(timeout=2.0):
+            raise RuntimeError("the interrupt handler waited for a lock its thread holds")
+
+    def __exit__(self, *exc) -> None:
+        self._lock.release()
+
+
+def test_a_sigint_while_the_main_thread_holds_the_lock_does_not_deadlock(monkeypatch):
+    """The handler runs in the main thread, which may be inside the module's own lock (a
+    second Ctrl-C while the first is being deferred)."""
+    monkeypatch.setattr(interrupts, "_lock", _TimedLock(interrupts._lock))
+
+    def body() -> None:
+        with interrupts._lock:
+            _interrupt_and_spin(0.2, [])
+
+    with catching_interrupts():
+        _in_a_frame_of("numba.core._a_test_module:compile", body)
+        _spin_until_interrupted()
+
+
 def test_no_interrupt_is_retried_after_the_run_ended_or_the_block():
     before = signal.getsignal(signal.SIGINT)
     with catching_interrupts():

@@ -68,7 +68,9 @@ RETRY_S = 0.05
 """Seconds between attempts to deliver a deferred (or swallowed) interrupt."""
 
 _state: dict[str, Any] = {"pending": False, "active": False, "timer": None, "since": None}
-_lock = threading.Lock()  # guards "active" and "timer" against the retry thread
+# guards "active" and "timer" against the retry thread; reentrant, since a SIGINT can run the
+# handler in the main thread while that thread holds it
+_lock = threading.RLock()
 
 
 def _in(name: str, modules: Iterable[str]) -> str | None:
