@@ -136,19 +136,15 @@ def interrupted() -> bool:
     return _state["pending"]
 
 
-def _deactivate() -> None:
+def run_ended() -> None:
+    """The run inside :func:`catching_interrupts` has ended (returned or raised): from now
+    until the block ends, SIGINT is ignored and no retry is sent, so none lands in the report
+    of how it ended. :func:`interrupted` still tells whether one arrived."""
     with _lock:
         _state["active"] = False
         timer, _state["timer"] = _state["timer"], None
     if timer is not None:
         timer.cancel()
-
-
-def run_ended() -> None:
-    """The run inside :func:`catching_interrupts` has ended (returned or raised): from now
-    until the block ends, SIGINT is ignored and no retry is sent, so none lands in the report
-    of how it ended. :func:`interrupted` still tells whether one arrived."""
-    _deactivate()
 
 
 def raise_if_interrupted() -> None:
@@ -186,7 +182,7 @@ def catching_interrupts() -> Iterator[None]:
     try:
         yield
     finally:
-        _deactivate()
+        run_ended()
         # (signal.signal runs any SIGINT already delivered first, with the handler above,
         # which ignores it now that the block is inactive)
         signal.signal(signal.SIGINT, previous_handler)
