@@ -291,12 +291,14 @@ def test_a_run_folder_is_not_swapped_after_a_swallowed_interrupt(tmp_path, no_re
     assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]
 
 
+def _add_out(p: argparse.ArgumentParser) -> None:
+    """The options of the test subcommands: an output folder."""
+    p.add_argument("--out", required=True)
+
+
 def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys, no_retry):
     out = tmp_path / "out"
     write_run(out, "old")
-
-    def add(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--out", required=True)
 
     def run(args: argparse.Namespace) -> int:
         folder = RunFolder(args.out, command="demo", outputs=OUTPUTS)
@@ -307,7 +309,7 @@ def test_the_command_line_exits_130_with_one_line(tmp_path, monkeypatch, capsys,
             folder.commit(seed=2, config={"tag": "new"})
         return 0
 
-    monkeypatch.setitem(cli.SUBCOMMANDS, "demo", cli.Subcommand("demo", "a test", add, run))
+    monkeypatch.setitem(cli.SUBCOMMANDS, "demo", cli.Subcommand("demo", "a test", _add_out, run))
     assert cli.main(["demo", "--out", str(out)]) == 130
     err = capsys.readouterr().err
     assert err == "motorlearn demo: interrupted; the output folder was left as it was\n"
@@ -321,16 +323,13 @@ def test_an_error_after_a_swallowed_interrupt_is_reported_as_the_interrupt(tmp_p
     out = tmp_path / "out"
     write_run(out, "old")
 
-    def add(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--out", required=True)
-
     def run(args: argparse.Namespace) -> int:
         with RunFolder(args.out, command="demo", outputs=OUTPUTS) as staging:
             (staging / OUTPUTS[0]).write_text("new\n")
             swallow_an_interrupt()
             raise KeyError("(array(float64, 1d, C), float64)")
 
-    monkeypatch.setitem(cli.SUBCOMMANDS, "demo", cli.Subcommand("demo", "a test", add, run))
+    monkeypatch.setitem(cli.SUBCOMMANDS, "demo", cli.Subcommand("demo", "a test", _add_out, run))
     assert cli.main(["demo", "--out", str(out)]) == 130
     assert capsys.readouterr().err == ("motorlearn demo: interrupted; the output folder was left "
                                        "as it was\n")

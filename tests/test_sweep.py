@@ -17,6 +17,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
+from motorlearn import interrupts
 from motorlearn.cli import main
 from motorlearn.experiments.config import config_from_dict, load_config
 from motorlearn.interrupts import catching_interrupts
@@ -147,9 +148,11 @@ def test_a_worker_killed_mid_sweep_gives_the_same_complete_table(cluster, refere
     assert _stable(rows) == _stable(reference[1])
 
 
-def test_a_ctrl_c_a_finaliser_swallowed_still_stops_the_sweep(cluster, tmp_path):
+def test_a_ctrl_c_a_finaliser_swallowed_still_stops_the_sweep(cluster, tmp_path, monkeypatch):
     """The interrupt lands in a finaliser after the first finished job: the sweep stops at
-    its next batch (KeyboardInterrupt) with the finished rows kept, instead of running on."""
+    its next batch (KeyboardInterrupt) with the finished rows kept, instead of running on.
+    The handler's retry is put off, so that what stops the sweep is its own check."""
+    monkeypatch.setattr(interrupts, "RETRY_S", 3600.0)
     swallowed = []
 
     def interrupt_once(job, row, client):
