@@ -9,6 +9,9 @@ example; in short::
     title = "..."                      # optional: one line for reports
     seed = 2006                        # random orders and probe positions
     notes = "..."                      # optional: e.g. how trial counts were scaled
+    inter_trial_interval = 2.0         # [s] onset to onset of consecutive trials: a break
+                                       # of T seconds is round(T / interval) trials without
+                                       # movement (models with decay; see Paradigm)
 
     [reach]                            # defaults of every block's reach (a block may override)
     start = [0.0, 0.45]                # [m] the start of every reach
@@ -46,12 +49,17 @@ example; in short::
     context_order = "random"           # with contexts: "random" (balanced) or "alternate"
 
 A block may override any [reach] key (``movement_time = 0.5``, ``directions_deg = [90]``).
+
+``name`` is used as a file name (``runs/NAME``, ``fig_NAME.png``): letters, digits, ``_``,
+``-`` and ``.``, starting with a letter or digit, at most :data:`MAX_NAME_LENGTH` characters.
+Field strengths are bounded (:data:`MAX_FIELD_GAIN`); a value below the bound that the PD
+loop cannot hold fails during the run as a divergence.
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,7 +69,11 @@ import numpy as np
 from motorlearn.errors import ConfigError
 
 __all__ = [
+    "DEFAULT_INTER_TRIAL_INTERVAL",
     "FIELD_TYPES",
+    "MAX_FIELD_GAIN",
+    "MAX_HOLD",
+    "MAX_NAME_LENGTH",
     "TRIAL_TYPES",
     "Block",
     "ChannelSpec",
@@ -81,6 +93,28 @@ environment); channel: stiff, damped walls along the reach line measure the late
 FIELD_TYPES = ("viscous", "curl", "position", "object")
 
 NULL = "null"
+
+DEFAULT_INTER_TRIAL_INTERVAL = 2.0
+"""Onset-to-onset interval of consecutive trials [s]. (choice) No source read here states it
+for these experiments; 2 s is a 0.6-s reach, the hold, the return to the start and the next
+target's appearance. It converts a break (``rest_before``) into trials without movement."""
+
+MAX_HOLD = 10.0
+"""Longest hold at the target [s], as ``movement_time``'s bound: a trial is one reach."""
+
+MAX_FIELD_GAIN = 1e15
+"""Bound of |B|, |b|, |K| [N·s/m, N/m] of a field and of the channel's stiffness and damping.
+(choice) Far above any field a manipulandum renders (tens of N·s/m, thousands of N/m) and
+far below where the plant's float64 arithmetic overflows at the arm's speeds; values between
+are accepted, and a loop they destabilise fails during the run (a divergence, exit 1)."""
+
+MAX_POSITION = 10.0
+"""Bound of |x|, |y| of a spring's rest position [m] (the arm reaches well under 1 m)."""
+
+MAX_NAME_LENGTH = 100
+"""Longest paradigm name: with ``fig_`` and ``.png`` it stays a valid file name."""
+
+_NAME = re.compile(r"[^\W_][\w.-]*")
 
 
 # ----------------------------------------------------------------------------- the data
@@ -211,6 +245,18 @@ class Paradigm:
     notes: str = ""
     reference_field: str | None = None
     source: str = ""
+    inter_trial_interval: float = DEFAULT_INTER_TRIAL_INTERVAL
+    """Onset-to-onset interval of consecutive trials [s] (:data:`DEFAULT_INTER_TRIAL_INTERVAL`):
+    a break of T seconds before a block is round(T / interval) trials without movement for the
+    models that decay with time (:meth:`rest_trials`)."""
+    reach: ReachSpec = field(default_factory=ReachSpec)
+    """The ``[reach]`` table: the defaults every block's reach was built from."""
+
+    def rest_trials(self, seconds: float) -> int:
+        """A break of ``seconds`` as a number of trials without movement, round(T / interval),
+        at most 2**53 (beyond it every state of a model with decay has long vanished)."""
+        n = seconds / self.inter_trial_interval
+        return int(min(round(n), 2**53)) if math.isfinite(n) else 2**53
 
     @property
     def n_trials(self) -> int:
@@ -227,6 +273,7 @@ class Paradigm:
         return {
             "name": self.name, "title": self.title, "seed": self.seed, "notes": self.notes,
             "n_trials": self.n_trials, "reference_field": self.reference_field,
+            "inter_trial_interval": self.inter_trial_interval,
             "channel": self.channel.__dict__,
             "fields": {k: v.to_dict() for k, v in self.fields.items()},
             "blocks": [{"name": b.name, "trials": b.trials, "trial_type": b.trial_type,
@@ -285,6 +332,23 @@ def _matrix(key: str, v: Any) -> tuple[tuple[float, float], tuple[float, float]]
     return (_pair(f"{key}[0]", v[0]), _pair(f"{key}[1]", v[1]))
 
 
+def _bounded(key: str, v: float, bound: float) -> float:
+    if abs(v) > bound:
+        raise _fail(key, f"must be within ±{bound:g}", v)
+    return v
+
+
+def _bounded_pair(key: str, v: Any, bound: float) -> tuple[float, float]:
+    x, y = _pair(key, v)
+    return (_bounded(f"{key}[0]", x, bound), _bounded(f"{key}[1]", y, bound))
+
+
+def _bounded_matrix(key: str, v: Any, bound: float) -> tuple[tuple[float, float],
+                                                            tuple[float, float]]:
+    m = _matrix(key, v)
+    return (_bounded_pair(f"{key}[0]", m[0], bound), _bounded_pair(f"{key}[1]", m[1], bound))
+
+
 def _directions(key: str, v: Any) -> tuple[float, ...]:
     if not isinstance(v, list | tuple) or not v:
         raise _fail(key, "expected a non-empty list of directions [deg]", v)
@@ -327,6 +391,9 @@ def _reach(key: str, data: dict[str, Any], base: ReachSpec) -> ReachSpec:
             raise _fail(f"{key}.movement_time", "must be <= 10 s", data["movement_time"])
     if "hold" in data:
         kw["hold"] = _number(f"{key}.hold", data["hold"], low=0.0)
+        if kw["hold"] > MAX_HOLD:
+            raise _fail(f"{key}.hold", f"must be <= {MAX_HOLD:g} s (the time at the target "
+                        "after one reach)", data["hold"])
     merged = {**base.__dict__, **kw}
     spec = ReachSpec(**merged)
     if spec.target is not None and np.allclose(spec.target, spec.start):
@@ -346,10 +413,11 @@ def _field(key: str, name: str, data: Any) -> FieldSpec:
         raise ConfigError(f"{key}.{k}: not a key of a {kind} field (keys: {', '.join(sorted(allowed))})")
     spec = FieldSpec(
         name=name, type=kind,
-        B=_matrix(f"{key}.B", d["B"]) if "B" in d else None,
-        b=_number(f"{key}.b", d["b"]) if "b" in d else None,
-        K=_matrix(f"{key}.K", d["K"]) if "K" in d else None,
-        rest=_pair(f"{key}.rest", d["rest"]) if "rest" in d else None,
+        B=_bounded_matrix(f"{key}.B", d["B"], MAX_FIELD_GAIN) if "B" in d else None,
+        b=_bounded(f"{key}.b", _number(f"{key}.b", d["b"]), MAX_FIELD_GAIN)
+        if "b" in d else None,
+        K=_bounded_matrix(f"{key}.K", d["K"], MAX_FIELD_GAIN) if "K" in d else None,
+        rest=_bounded_pair(f"{key}.rest", d["rest"], MAX_POSITION) if "rest" in d else None,
         index=_int(f"{key}.index", d["index"], 1) if "index" in d else None,
     )
     if spec.index is not None and spec.index > 3:
@@ -425,7 +493,17 @@ def _block(i: int, data: Any, base: ReachSpec, fields: dict[str, FieldSpec]) -> 
                  trial_type=trial_type, rest_before=rest, probes=probes)
 
 
-_TOP_KEYS = {"name", "title", "seed", "notes", "reach", "channel", "fields", "measures", "block"}
+_TOP_KEYS = {"name", "title", "seed", "notes", "reach", "channel", "fields", "measures", "block",
+             "inter_trial_interval"}
+
+
+def _name(v: Any) -> str:
+    name = _str("name", v)
+    if len(name) > MAX_NAME_LENGTH or not _NAME.fullmatch(name):
+        raise _fail("name", "must be usable as a file name (letters, digits, '_', '-' and '.', "
+                    f"starting with a letter or digit, at most {MAX_NAME_LENGTH} characters)",
+                    v)
+    return name
 
 
 def paradigm_from_dict(data: dict[str, Any], source: str = "") -> Paradigm:
@@ -433,13 +511,19 @@ def paradigm_from_dict(data: dict[str, Any], source: str = "") -> Paradigm:
     d = _table("paradigm", data, _TOP_KEYS)
     if "name" not in d:
         raise ConfigError("name: required (a name for the paradigm)")
-    name = _str("name", d["name"])
+    name = _name(d["name"])
     seed = _int("seed", d.get("seed", 0), 0)
+    iti = _number("inter_trial_interval",
+                  d.get("inter_trial_interval", DEFAULT_INTER_TRIAL_INTERVAL), low=0.0,
+                  strict=True)
     reach = _reach("reach", _table("reach", d.get("reach", {}), _REACH_KEYS), ReachSpec())
     ch = _table("channel", d.get("channel", {}), {"stiffness", "damping"})
     channel = ChannelSpec(
-        stiffness=_number("channel.stiffness", ch.get("stiffness", 20000.0), low=0.0, strict=True),
-        damping=_number("channel.damping", ch.get("damping", 250.0), low=0.0))
+        stiffness=_bounded("channel.stiffness", _number(
+            "channel.stiffness", ch.get("stiffness", 20000.0), low=0.0, strict=True),
+            MAX_FIELD_GAIN),
+        damping=_bounded("channel.damping", _number(
+            "channel.damping", ch.get("damping", 250.0), low=0.0), MAX_FIELD_GAIN))
     fraw = d.get("fields", {})
     if not isinstance(fraw, dict):
         raise _fail("fields", "expected a table of named fields", fraw)
@@ -458,10 +542,11 @@ def paradigm_from_dict(data: dict[str, Any], source: str = "") -> Paradigm:
     if not isinstance(raw_blocks, list) or not raw_blocks:
         raise ConfigError("block: a paradigm needs at least one [[block]]")
     blocks = tuple(_block(i, b, reach, fields) for i, b in enumerate(raw_blocks))
-    names = [b.name for b in blocks]
-    for i, n in enumerate(names):
-        if n in names[:i]:
-            raise _fail(f"block[{i}].name", "duplicate block name", n)
+    seen: set[str] = set()
+    for i, b in enumerate(blocks):
+        if b.name in seen:
+            raise _fail(f"block[{i}].name", "duplicate block name", b.name)
+        seen.add(b.name)
     cued = [b for b in blocks if any(c.cue is not None for c in b.contexts)]
     if cued:
         for i, b in enumerate(blocks):
@@ -478,17 +563,11 @@ def paradigm_from_dict(data: dict[str, Any], source: str = "") -> Paradigm:
         ref = named[0]
     return Paradigm(name=name, blocks=blocks, fields=fields, channel=channel,
                     title=str(d.get("title", "")), seed=seed, notes=str(d.get("notes", "")),
-                    reference_field=ref, source=source)
+                    reference_field=ref, source=source, inter_trial_interval=iti, reach=reach)
 
 
 def load_paradigm(path: str | Path) -> Paradigm:
-    """Read and validate a paradigm TOML file."""
-    p = Path(path)
-    try:
-        with open(p, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as exc:
-        raise ConfigError(f"paradigm: cannot read {str(p)!r}: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"paradigm: {str(p)!r} is not valid TOML: {exc}") from None
-    return paradigm_from_dict(data, source=str(p))
+    """Read and validate a paradigm TOML file (UTF-8, without a byte-order mark)."""
+    from motorlearn.experiments.config import read_toml
+
+    return paradigm_from_dict(read_toml(path, what="paradigm"), source=str(path))
