@@ -7,9 +7,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from motorlearn.errors import ConfigError
 
-__all__ = ["Param", "check_params"]
+__all__ = ["Param", "check_params", "check_rest_trials"]
 
 
 @dataclass(frozen=True)
@@ -61,3 +63,11 @@ def check_params(declared: tuple[Param, ...], given: dict[str, Any], prefix: str
     if unknown:
         raise ConfigError(f"{prefix}{unknown[0]}: unknown parameter (known: {', '.join(sorted(names))})")
     return {p.name: p.check(given.get(p.name, p.default), prefix) for p in declared}
+
+
+def check_rest_trials(trials: Any) -> int:
+    """The length of a break in trials without movement: an integer >= 0 (ConfigError)."""
+    if isinstance(trials, bool) or not isinstance(trials, int | np.integer) or trials < 0:
+        raise ConfigError(f"trials: expected an integer >= 0 (trials without movement), "
+                          f"got {trials!r}")
+    return int(trials)

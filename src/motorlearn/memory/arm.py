@@ -201,6 +201,16 @@ class TrialLevelLearner(InverseModelBase):
         rest = np.linalg.lstsq(K, -c, rcond=None)[0] if np.any(K) else np.zeros(2)
         self.field = Environment(0.0, B, K, rest, name="reference field (from the session)")
 
+    def rest(self, trials: int) -> None:
+        """A break of ``trials`` trials without movement before the next one: the pending
+        trial's update first, then the model's own decay over the break (its ``rest``)."""
+        self.finish_trial()
+        rest = getattr(self.model, "rest", None)
+        if not callable(rest):
+            raise ConfigError(f"model: {type(self.model).__name__} has no notion of time "
+                              "(no rest method)")
+        rest(trials)
+
     def set_cue(self, cue: int) -> None:
         """The next trial's sensory cue (COIN uses it; the state-space models ignore it)."""
         self._next["cue"] = cue

@@ -24,6 +24,18 @@ sticky override of Fox et al. 2011) and (a_j, d_j) from their truncated bivariat
 On channel trials no state feedback is observed (the authors' NaN perturbation): no Kalman
 update, and particles are resampled only on the cue (if there are cues).
 
+A break of n trials without movement (:meth:`COIN.rest`; a paradigm's ``rest_before`` of T
+seconds is n = round(T / inter-trial interval)) runs the generative model n trials forward
+with nothing observed and nothing learned: every context's state distribution follows its
+own dynamics n times (mean a^n μ + d (1 − a^n)/(1 − a), variance a^{2n} v + σ_q² (1 − a^{2n})/
+(1 − a²)), and the context at the end of the break is drawn from n steps of the local
+transition matrix among the contexts instantiated so far. As n grows the states tend to their
+stationary distributions and the context to the transition matrix's stationary distribution:
+the limit the authors' ``stationary_trials`` sets after a working-memory task (their
+example ``modelling_working_memory.m``, after Keisler & Shadmehr 2010). (choice) No new
+context is opened during a break (nothing is experienced there); the trial after it may
+open one as any trial does.
+
 Departures from the authors' code, all deliberate and listed here:
 
 - no measurement-bias inference (``infer_bias`` is off by default there too);
@@ -57,7 +69,7 @@ from motorlearn.memory._coin_kernels import (
     sticky_override_probability,
     systematic_resampling,
 )
-from motorlearn.memory._params import Param, check_params
+from motorlearn.memory._params import Param, check_params, check_rest_trials
 from motorlearn.memory.paradigm import trial_sequence
 from motorlearn.memory.results import MemoryResult
 
@@ -241,6 +253,33 @@ class COIN:
         self.Q = 1
         self._sample_global_cues()
         self._update_cue_matrix()
+
+    # -- a break ---------------------------------------------------------------------------------
+    def rest(self, trials: int) -> np.ndarray:
+        """A break of ``trials`` trials without movement (the module docstring): the filtered
+        state distributions move n steps forward and the current context is drawn from n
+        steps of the transition matrix among the instantiated contexts. Returns (P, K) each
+        particle's probabilities of the context at the end of the break. Before the first
+        trial (states at their stationary distribution, one context slot) nothing changes."""
+        n = check_rest_trials(trials)
+        P, K = self.beta.shape
+        self._pending = None
+        if n == 0 or self.t == 0:
+            return np.eye(K)[self.context]
+        sq2 = self.params["sigma_process_noise"] ** 2
+        a, d = self.retention, self.drift
+        an = a ** float(n)
+        self.state_filtered_mean = an * self.state_filtered_mean + d * (1.0 - an) / (1.0 - a)
+        self.state_filtered_var = an**2 * self.state_filtered_var + sq2 * (1.0 - an**2) / (1.0 - a**2)
+        made = np.arange(K)[None, :] < self.C[:, None]
+        T = self.T * made[:, None, :] * made[:, :, None]
+        rows = T.sum(axis=2, keepdims=True)
+        T = np.where(rows > 0, T / np.where(rows > 0, rows, 1.0), np.eye(K)[None])
+        end = np.linalg.matrix_power(T, n)[np.arange(P), self.context]
+        end = end / end.sum(axis=1, keepdims=True)
+        u = self.rng.random(P)
+        self.context = np.minimum((u[:, None] > np.cumsum(end, axis=1)).sum(axis=1), K - 1)
+        return end
 
     # -- one trial ---------------------------------------------------------------------------------
     def predict(self, cue: int | None = None) -> float:

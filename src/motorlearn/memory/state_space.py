@@ -14,6 +14,13 @@ with a_f < a_s and b_f > b_s (a fast process that learns and forgets quickly, a 
 learns and forgets slowly). A null-field trial is a field trial with f_n = 0 (e_n = −x_n).
 
 Both are one kernel, :func:`multi_rate_kernel`, over k parallel states sharing one error.
+
+A break of n trials without movement (:meth:`StateSpaceModel.rest`; a paradigm's
+``rest_before`` of T seconds is n = round(T / inter-trial interval)) decays each state as n
+trials without error would: x_i ← a_i^n x_i, the error-clamp update above (e_n = 0) applied n
+times. (choice) Retention is taken to act per unit of time at the trial rate, so a break of
+n trial intervals decays as much as n error-clamp trials; each state then has the time
+constant τ_i = −ITI / ln a_i (two-state defaults at a 2-s interval: 24 s fast, 8.3 min slow).
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numba import njit
 
-from motorlearn.memory._params import Param, check_params
+from motorlearn.memory._params import Param, check_params, check_rest_trials
 from motorlearn.memory.paradigm import trial_sequence
 from motorlearn.memory.results import MemoryResult
 
@@ -88,6 +95,13 @@ class StateSpaceModel:
     def predict(self, cue: int | None = None) -> float:
         """The motor output x_n before the trial (the sum of the states)."""
         return float(self.x.sum())
+
+    def rest(self, trials: int) -> None:
+        """A break of ``trials`` trials without movement: no error, so each state decays by
+        its retention, x_i ← a_i^n x_i (the module docstring)."""
+        n = check_rest_trials(trials)
+        A, _ = self.rates()
+        self.x = A ** float(n) * self.x
 
     def update(self, perturbation: float, channel: bool = False, cue: int | None = None) -> float:
         """One trial: e = f − x (0 on a channel trial), then each state x_i ← a_i x_i + b_i e.
