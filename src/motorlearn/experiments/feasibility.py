@@ -41,9 +41,11 @@ from motorlearn.errors import InfeasibleConfig
 __all__ = [
     "COUNT_LIMITS",
     "MAX_RUN_HOURS",
+    "PARADIGM_TRIAL_BYTES",
     "Estimate",
     "available_memory",
     "check_compare",
+    "check_paradigm",
     "check_reproduce",
     "closed_loop_radius",
     "format_bytes",
@@ -60,6 +62,7 @@ COUNT_LIMITS: dict[str, int] = {
     "simulation.substeps": 1000,
     "seeds": 1000,
     "interleaved.n_movements": 10_000,
+    "paradigm.trials": 100_000,
 }
 """Upper bounds of the counts (``--force`` runs above them)."""
 
@@ -83,6 +86,12 @@ BASE_MEMORY = 400 * 2**20
 """Python, NumPy, numba and matplotlib loaded [bytes]."""
 RUN_SUMMARY_BYTES = 200_000
 """What `compare` keeps of one architecture × seed after it finished (curves, trace) [bytes]."""
+PARADIGM_TRIAL_BYTES = 6 * 1024
+"""What a paradigm run holds per trial at its peak: the trial's spec and measures, their dict
+and JSON text for ``run.json`` (measured: 5.0 KiB with tracemalloc, rounded up) [bytes]."""
+PARADIGM_TRIAL_COST_S = 3e-3
+"""Wall time of one paradigm trial outside the control steps (its trajectory, inverse
+kinematics, measures; measured 4-10 ms at load 6, rounded down) [s]."""
 
 
 @dataclass(frozen=True)
@@ -497,3 +506,66 @@ def check_compare(cfg: Any, *, force: bool = False, available: float | None = No
     radius, where = _stability(p, extra_object_scales=(it.gain_scale,))
     _check_trajectories(p)
     return Estimate(mem, run_s, radius, where)
+
+
+# ----------------------------------------------------------------------------- paradigms
+def _paradigm_held(paradigm: Any, dt: float, session: str) -> dict[str, float]:
+    """8-byte values a paradigm run holds at once, per contributing key: every trial's
+    measures, one trial's record and desired trajectory, and one session's inputs (eq. 3.5:
+    the distinct reaches of the largest block, or of the paradigm)."""
+    held: dict[str, float] = {}
+    n_trials = 0.0
+    longest, longest_key = 0.0, "reach.hold"
+    distinct_total = 0.0
+    for i, b in enumerate(paradigm.blocks):
+        r = b.reach
+        n_trials += float(b.trials)
+        steps = _steps(r.movement_time + r.hold, dt)
+        if steps > longest:
+            longest = steps
+            longest_key = (f"block[{i}].hold" if r.hold >= r.movement_time
+                           else f"block[{i}].movement_time")
+        n_dirs = (1 if r.target is not None else len(r.directions_deg)) + (
+            len(b.probes.directions_deg) if b.probes is not None
+            and b.probes.directions_deg is not None else 0)
+        distinct = min(float(b.trials), n_dirs * (1.0 + len(b.contexts))) * steps * 8
+        distinct_total += distinct
+        held[f"block[{i}].trials"] = float(b.trials) * PARADIGM_TRIAL_BYTES / 8.0
+        if session == "block":
+            held["session"] = max(held.get("session", 0.0), distinct)
+    if session != "block":
+        held["session"] = distinct_total
+    held[longest_key] = held.get(longest_key, 0.0) + longest * (RECORD_FLOATS
+                                                                 + TRAJECTORY_FLOATS)
+    return held
+
+
+def check_paradigm(paradigm: Any, *, model: str, dt: float = 1e-3, session: str = "block",
+                   force: bool = False, available: float | None = None) -> Estimate:
+    """Size of ``motorlearn run`` of ``paradigm`` (a validated Paradigm) on ``model`` at the
+    control step ``dt`` [s]: the memory held at once (refused always when above what is
+    available, naming the block whose trials or the key whose duration contributes most) and
+    the run time (refused above :data:`COUNT_LIMITS` ``paradigm.trials`` or
+    :data:`MAX_RUN_HOURS` unless ``force``). Linear in the number of blocks."""
+    mem = _check_memory(lambda h: _paradigm_held(paradigm, h, session), dt,
+                        available=available)
+    trials = 0.0
+    steps = 0.0
+    for b in paradigm.blocks:
+        trials += float(b.trials)
+        steps += float(b.trials) * _steps(b.reach.movement_time + b.reach.hold, dt)
+    cost = STEP_COST_S.get(model, STEP_COST_S["pd"])
+    run_s = steps * (cost + SUBSTEP_COST_S) + trials * PARADIGM_TRIAL_COST_S
+    if not force:
+        limit = COUNT_LIMITS["paradigm.trials"]
+        if trials > limit:
+            i = max(range(len(paradigm.blocks)), key=lambda k: paradigm.blocks[k].trials)
+            raise InfeasibleConfig(
+                f"block[{i}].trials: the paradigm has {trials:,.0f} trials in all, above the "
+                f"limit of {limit:,} (estimated run time {format_duration(run_s)}); --force "
+                "runs it anyway")
+        if run_s > MAX_RUN_HOURS * 3600:
+            raise InfeasibleConfig(
+                f"paradigm: the run would take about {format_duration(run_s)} (estimated; "
+                f"more than {MAX_RUN_HOURS:g} h); --force runs it anyway")
+    return Estimate(mem, run_s, float("nan"), "not checked (the run reports a divergence)")
