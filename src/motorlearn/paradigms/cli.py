@@ -59,6 +59,8 @@ def add_run_arguments(run: argparse.ArgumentParser) -> None:
     run.add_argument("--config", type=str, default=None,
                      help="scorecard configuration for the model settings")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--force", action="store_true",
+                     help="run a paradigm above the trial-count or run-time limits anyway")
 
 
 def _command(args: Any) -> str:
@@ -117,6 +119,8 @@ def summarise_run(run: Any) -> dict[str, Any]:
                 [t.spec.direction_deg for t in ch], [t.adaptation_index for t in ch], trained)
         except ValueError as exc:
             out["generalisation"] = {"error": str(exc)}
+    out["breaks"] = run.breaks
+    out["notes"] = run.notes
     out["diverged_at"] = run.diverged_at
     out["seconds"] = run.seconds
     return out
@@ -139,6 +143,13 @@ def _markdown(paradigm: Any, model: str, summary: dict[str, Any]) -> str:
         lines += ["", "Generalisation (adaptation index / trained direction's): " + ", ".join(
             f"{o:+.0f} deg: {v:.2f}" for o, v in zip(g["offset_deg"], g["normalised"],
                                                       strict=True))]
+    applied = [b for b in summary.get("breaks", []) if b["applied"]]
+    if applied:
+        lines += ["", "Breaks: " + "; ".join(
+            f"{b['seconds']:g} s before {b['block']} ({b['trials_without_movement']} trials "
+            "without movement)" for b in applied) + "."]
+    if summary.get("notes"):
+        lines += ["", *(f"- {n}" for n in summary["notes"])]
     if summary["diverged_at"] is not None:
         lines += ["", f"The plant diverged at trial {summary['diverged_at']}."]
     return "\n".join(lines) + "\n"
@@ -150,21 +161,27 @@ def run_output_files(paradigm_name: str) -> tuple[str, ...]:
 
 
 def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = None, *,
-                      config: str | None = None, quiet: bool = True) -> dict[str, Any]:
+                      config: str | None = None, quiet: bool = True,
+                      force: bool = False) -> dict[str, Any]:
     """Load, validate and run one paradigm file on one model; write run.json, summary.md and
     the paradigm's figure into the run folder ``out`` (default ``runs/NAME``), staged and
     swapped in complete with its manifest
-    (:class:`~motorlearn.experiments.rundir.RunFolder`). The model name, the paradigm, the
-    configuration and ``out`` are checked before anything runs; a run that fails leaves
+    (:class:`~motorlearn.experiments.rundir.RunFolder`). The model name, the paradigm, its
+    reaches against the arm's workspace, its size
+    (:func:`~motorlearn.experiments.feasibility.check_paradigm`; ``force`` runs it above the
+    count and time limits), the configuration and ``out`` are checked before anything runs; a
+    run that fails, or whose plant diverges (:class:`~motorlearn.errors.RunFailed`), leaves
     ``out`` as it was."""
     import dataclasses
 
+    from motorlearn.arm import TwoLinkArm
+    from motorlearn.experiments.feasibility import check_paradigm
     from motorlearn.experiments.files import atomic_write_text
     from motorlearn.experiments.rundir import RunFolder
     from motorlearn.paradigms.figures import paradigm_figure
     from motorlearn.paradigms.language import load_paradigm
     from motorlearn.paradigms.models import ModelSettings, UnknownModel, build_model, describe
-    from motorlearn.paradigms.runner import run_paradigm
+    from motorlearn.paradigms.runner import check_reachable, raise_if_diverged, run_paradigm
     from motorlearn.paradigms.scorecard import _json, load_scorecard_config
 
     try:
@@ -173,6 +190,10 @@ def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = Non
         raise ConfigError(f"--model: {str(exc).removeprefix('model: ')}") from None
     paradigm = load_paradigm(path)
     cfg = load_scorecard_config(config)
+    settings = cfg.run_settings(model_name)
+    check_reachable(paradigm, TwoLinkArm(settings.arm_preset))
+    estimate = check_paradigm(paradigm, model=model_name, dt=settings.dt,
+                              session=settings.session, force=force)
     folder = RunFolder(out or f"runs/{paradigm.name}", command="run",
                        outputs=run_output_files(paradigm.name), min_free_bytes=2 * 2**20)
     model = build_model(model_name, ModelSettings.load(cfg.compare_config), cfg.seed)
@@ -181,9 +202,10 @@ def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = Non
     with folder as staging:
         bar = tqdm(total=paradigm.n_trials, desc=paradigm.name, disable=quiet, unit="trial",
                    leave=False)
-        run = run_paradigm(paradigm, model, settings=cfg.run_settings(model_name),
-                           name=model_name, progress=bar.update)
+        run = run_paradigm(paradigm, model, settings=settings, name=model_name,
+                           progress=bar.update)
         bar.close()
+        raise_if_diverged([run])
         summary = summarise_run(run)
         atomic_write_text(staging / "run.json", json.dumps(
             {"paradigm": paradigm.to_dict(), "summary": summary, "run": run.to_dict()},
@@ -191,12 +213,14 @@ def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = Non
         atomic_write_text(staging / "summary.md", _markdown(paradigm, model_name, summary))
         paradigm_figure(paradigm, {model_name: run}, staging / f"fig_{paradigm.name}.png")
         folder.commit(seed=cfg.seed, config={"paradigm": paradigm.to_dict(), "model": model_name,
-                                             "scorecard": dataclasses.asdict(cfg)})
+                                             "scorecard": dataclasses.asdict(cfg)},
+                      extra={"estimate": estimate.to_dict()})
     return summary
 
 
 def run_run(args: Any) -> int:
-    run_paradigm_file(args.paradigm, args.model, args.out, config=args.config, quiet=args.quiet)
+    run_paradigm_file(args.paradigm, args.model, args.out, config=args.config, quiet=args.quiet,
+                      force=args.force)
     if not args.quiet:
         out = args.out or "runs/<paradigm name>"
         print(f"wrote run.json, summary.md and the figure into {out}")

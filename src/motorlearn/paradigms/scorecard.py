@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import os
 import time
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -30,7 +29,13 @@ from motorlearn.errors import ConfigError
 from motorlearn.paradigms.language import Paradigm, load_paradigm
 from motorlearn.paradigms.models import ModelSettings, build_model, describe
 from motorlearn.paradigms.phenomena import PARADIGMS_OF, measure
-from motorlearn.paradigms.runner import ParadigmRun, RunSettings, run_paradigm
+from motorlearn.paradigms.runner import (
+    SESSIONS,
+    ParadigmRun,
+    RunSettings,
+    raise_if_diverged,
+    run_paradigm,
+)
 from motorlearn.paradigms.signatures import PHENOMENA, SIGNATURES
 
 __all__ = ["PARADIGM_DIR", "ScorecardConfig", "load_scorecard_config", "output_files",
@@ -52,20 +57,22 @@ class ScorecardConfig:
     arm: str = "shadmehr1994"
     gains: str = "lonini2009_stable"
     dt: float = 1e-3
+    session: str = "block"
+    """When eq. 3.5's metric is set (:class:`~motorlearn.paradigms.runner.RunSettings`)."""
 
     def run_settings(self, model: str) -> RunSettings:
         return RunSettings(arm_preset=self.arm, gains=self.gains, dt=self.dt,
-                           update_period=self.update_period.get(model, 1))
+                           update_period=self.update_period.get(model, 1),
+                           session=self.session)
 
 
 def load_scorecard_config(path: str | Path | None = None) -> ScorecardConfig:
+    from motorlearn.experiments.config import read_toml
+
     p = Path(path) if path is not None else PARADIGM_DIR / "scorecard.toml"
-    try:
-        with open(p, "rb") as f:
-            d = tomllib.load(f)
-    except OSError as exc:
-        raise ConfigError(f"scorecard: cannot read {str(p)!r}: {exc.strerror or exc}") from None
-    known = {"models", "seed", "workers", "compare_config", "update_period", "simulation"}
+    d = read_toml(p, what="scorecard")
+    known = {"models", "seed", "workers", "compare_config", "update_period", "simulation",
+             "session"}
     for k in d:
         if k not in known:
             raise ConfigError(f"{k}: unknown key (known: {', '.join(sorted(known))})")
@@ -78,9 +85,15 @@ def load_scorecard_config(path: str | Path | None = None) -> ScorecardConfig:
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ConfigError(f"update_period.{k}: expected an integer >= 1, got {v!r}")
     sim = d.get("simulation", {})
+    if not isinstance(sim, dict):
+        raise ConfigError(f"simulation: expected a table, got {sim!r}")
     for k in sim:
         if k not in {"arm", "gains", "dt"}:
             raise ConfigError(f"simulation.{k}: unknown key (known: arm, dt, gains)")
+    _check_simulation(sim)
+    session = d.get("session", ScorecardConfig.session)
+    if session not in SESSIONS:
+        raise ConfigError(f"session: expected one of {', '.join(SESSIONS)}, got {session!r}")
     for k in ("seed", "workers"):
         v = d.get(k, 0 if k == "seed" else 2)
         if isinstance(v, bool) or not isinstance(v, int) or v < (0 if k == "seed" else 1):
@@ -92,7 +105,24 @@ def load_scorecard_config(path: str | Path | None = None) -> ScorecardConfig:
                            workers=int(d.get("workers", 2)), compare_config=cc,
                            update_period=dict(up), arm=str(sim.get("arm", "shadmehr1994")),
                            gains=str(sim.get("gains", "lonini2009_stable")),
-                           dt=float(sim.get("dt", 1e-3)))
+                           dt=float(sim.get("dt", 1e-3)), session=session)
+
+
+def _check_simulation(sim: dict[str, Any]) -> None:
+    """``[simulation]``: a known arm preset and gain preset, 1e-5 s <= dt <= 0.01 s."""
+    import math
+
+    from motorlearn.arm.presets import PRESETS
+    from motorlearn.control.pd import GAIN_PRESETS
+
+    for key, known in (("arm", PRESETS), ("gains", GAIN_PRESETS)):
+        if key in sim and sim[key] not in known:
+            raise ConfigError(f"simulation.{key}: expected one of {', '.join(sorted(known))}, "
+                              f"got {sim[key]!r}")
+    dt = sim.get("dt", 1e-3)
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not math.isfinite(dt) \
+            or not 1e-5 <= dt <= 0.01:
+        raise ConfigError(f"simulation.dt: expected a step in [1e-05, 0.01] s, got {dt!r}")
 
 
 def _known(name: str, where: str) -> None:
@@ -173,6 +203,15 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _trials(m: dict[str, Any]) -> str:
+    """Trials to criterion in the first and second exposure ("never" when not reached)."""
+    first, second = m["trials_to_criterion_first"], m["trials_to_criterion_second"]
+    if first is None and second is None:
+        return "neither reaches criterion"
+    return f"{'never' if first is None else first} -> {'never' if second is None else second} " \
+        "trials"
+
+
 KEY_MEASURE = {
     "learning_curve": ("remaining", "remaining error"),
     "after_effects": ("catch_ratio", "catch / first-trial error"),
@@ -201,8 +240,7 @@ def markdown(card: dict[str, Any], phenomena: list[str], meta: dict[str, Any]) -
             if ph == "dual_adaptation" and "learned_cued" in m:
                 val = f"{_fmt(m['learned_uncued'])} / {_fmt(m['learned_cued'])}"
             if ph == "savings" and "rate_ratio" in m:
-                val = (f"{m['trials_to_criterion_first']} -> {m['trials_to_criterion_second']}"
-                       f" trials, rate x{_fmt(m['rate_ratio'])}")
+                val = f"{_trials(m)}, rate x{_fmt(m['rate_ratio'])}"
             cells.append(f"{'yes' if e['reproduced'] else 'no'} ({val})")
         label = describe(model).label
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
@@ -264,6 +302,7 @@ def run_scorecard(models: list[str] | None = None, paradigms: list[str] | None =
     n_workers = cfg.workers if workers is None else int(workers)
     if n_workers < 1:
         raise ConfigError(f"--workers: expected a positive integer, got {n_workers}")
+    _check_sizes(models, loaded, cfg)
     # the files take about 2 MiB (JSON of every trial, 7 figures); refuse less than 8 MiB free
     folder = RunFolder(out, command="phenomena", outputs=output_files(),
                        min_free_bytes=8 * 2**20)
@@ -274,6 +313,20 @@ def run_scorecard(models: list[str] | None = None, paradigms: list[str] | None =
             "scorecard": dataclasses.asdict(cfg), "models": models,
             "paradigms": card["paradigms"]})
     return card
+
+
+def _check_sizes(models: list[str], loaded: dict[str, Paradigm], cfg: ScorecardConfig) -> None:
+    """Every paradigm's reaches inside the configured arm's workspace, and each job's size
+    (:func:`~motorlearn.experiments.feasibility.check_paradigm`), before anything runs."""
+    from motorlearn.arm import TwoLinkArm
+    from motorlearn.experiments.feasibility import check_paradigm
+    from motorlearn.paradigms.runner import check_reachable
+
+    arm = TwoLinkArm(cfg.arm)
+    for p in loaded.values():
+        check_reachable(p, arm)
+        for m in models:
+            check_paradigm(p, model=m, dt=cfg.dt, session=cfg.session)
 
 
 def _compute_and_write(models: list[str], wanted: list[str], loaded: dict[str, Paradigm],
@@ -287,6 +340,7 @@ def _compute_and_write(models: list[str], wanted: list[str], loaded: dict[str, P
     t0 = time.perf_counter()
     jobs = [(m, loaded[p], cfg) for m in models for p in wanted]
     results = run_jobs(jobs, n_workers, quiet=quiet, scheduler=scheduler)
+    raise_if_diverged(results)
     seconds = time.perf_counter() - t0
     runs: dict[str, dict[str, ParadigmRun]] = {m: {} for m in models}
     for r in results:
