@@ -189,6 +189,10 @@ def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = Non
     except UnknownModel as exc:
         raise ConfigError(f"--model: {str(exc).removeprefix('model: ')}") from None
     paradigm = load_paradigm(path)
+    if describe(model_name).level == "trial" and paradigm.reference_field is None and not any(
+            c.environment != "null" for b in paradigm.blocks for c in b.contexts):
+        raise ConfigError(f"--model: {model_name} is a trial-level model, which needs a field "
+                          "to compensate; the paradigm uses none (measures.reference_field)")
     cfg = load_scorecard_config(config)
     settings = cfg.run_settings(model_name)
     check_reachable(paradigm, TwoLinkArm(settings.arm_preset))
