@@ -18,8 +18,8 @@ Sessions (eq. 3.5, LWPR's initial metric; a no-op for the other models), by
   along them (the block's field on normal trials; none on catch trials, which turn the field
   off, and on channel trials, whose walls push only off the line). Lonini et al. (2009) set
   σ² "at the beginning of each training session" from that session's input data; a block is
-  the paradigm's unit of one condition, and the learner's prior comes from what it
-  experiences, so a field a later block will use does not shape the metric of an earlier one.
+  the paradigm's unit of one condition, and the learner's prior comes from the block it is
+  in, so a field or a reach of a later block does not shape the metric of an earlier one.
 - ``"paradigm"``: once, before the first trial, from the desired reaches to every target of
   the paradigm with the force of the paradigm's reference field (its first field, or
   ``measures.reference_field``) along them: one session prepared for the field to be learned.
