@@ -6,9 +6,12 @@ jobs compute."""
 from motorlearn.parallel.engine import (
     ALLOWED_FAILURES,
     DEFAULT_RETRIES,
+    SCHEDULER_TIMEOUT_S,
     TaskError,
+    check_scheduler,
     dask_client,
     default_workers,
+    local_workers,
     run_batches,
     run_unordered,
 )
@@ -16,9 +19,12 @@ from motorlearn.parallel.engine import (
 __all__ = [
     "ALLOWED_FAILURES",
     "DEFAULT_RETRIES",
+    "SCHEDULER_TIMEOUT_S",
     "TaskError",
+    "check_scheduler",
     "dask_client",
     "default_workers",
+    "local_workers",
     "run_batches",
     "run_unordered",
 ]

@@ -12,13 +12,24 @@ another worker by the scheduler, up to ``distributed.scheduler.allowed-failures`
 setting, Dask's default 3); beyond that the outcome is a :class:`TaskError`. ``retries`` on
 submit reruns a task that raised; the sweep's task catches its job's exceptions itself, so a
 failing job is recorded once, not retried.
+
+An existing scheduler is checked before the client connects (:func:`check_scheduler`): a
+``tcp://`` address must answer Dask's handshake and say it is a scheduler within
+:data:`SCHEDULER_TIMEOUT_S`, so that a closed port, a service that is not Dask (whose bytes
+distributed would read as a frame length) or a server that never answers is one
+:class:`~motorlearn.errors.ConfigError` line instead of a hang.
 """
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import logging
 import os
+import socket
+import struct
+import threading
+import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -28,9 +39,12 @@ from motorlearn.errors import ConfigError
 
 __all__ = [
     "ALLOWED_FAILURES",
+    "SCHEDULER_TIMEOUT_S",
     "TaskError",
+    "check_scheduler",
     "dask_client",
     "default_workers",
+    "local_workers",
     "run_batches",
     "run_unordered",
 ]
@@ -39,6 +53,11 @@ ALLOWED_FAILURES = 3
 """Worker deaths a task may cause before it is declared lost (Dask's default)."""
 DEFAULT_RETRIES = 2
 """Reruns of a task that raised (submit's ``retries``)."""
+SCHEDULER_TIMEOUT_S = 5.0
+"""Time an existing scheduler has to accept the connection and answer who it is [s]."""
+_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+_HANDSHAKE_MAX_BYTES = 1 << 16
+"""Dask's comm handshake (compression, Python version, pickle protocol) is about 100 bytes."""
 
 
 @dataclass(frozen=True)
@@ -56,6 +75,164 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def local_workers(requested: int | None, n_jobs: int) -> tuple[int, str | None]:
+    """Worker processes of a local cluster for ``n_jobs`` jobs: ``requested`` (default: the
+    cores, :func:`default_workers`), at most the cores and at most ``n_jobs`` (at least 1);
+    and a one-line note when ``requested`` was capped at the cores, else None."""
+    cores = default_workers()
+    n = cores if requested is None else int(requested)
+    note = None
+    if n > cores:
+        note = (f"--workers {n}: capped at this machine's {cores} core(s) (more worker "
+                "processes than cores only compete for them)")
+        n = cores
+    return max(1, min(n, n_jobs)), note
+
+
+def _scheduler_error(address: str, why: str) -> ConfigError:
+    return ConfigError(f"--scheduler: {address!r} is not a Dask scheduler: {why}")
+
+
+def _resolve(host: str, port: int, address: str, deadline: float) -> list[Any]:
+    """getaddrinfo, given up at ``deadline`` (a name lookup has no timeout of its own)."""
+    found: list[Any] = []
+    failed: list[BaseException] = []
+
+    def lookup() -> None:
+        try:
+            found.extend(socket.getaddrinfo(host, port, type=socket.SOCK_STREAM))
+        except OSError as exc:
+            failed.append(exc)
+
+    t = threading.Thread(target=lookup, daemon=True)
+    t.start()
+    t.join(max(0.0, deadline - time.monotonic()))
+    if t.is_alive():
+        raise _scheduler_error(address, f"the name {host!r} did not resolve within "
+                                        f"{SCHEDULER_TIMEOUT_S:g} s")
+    if failed or not found:
+        why = (getattr(failed[0], "strerror", None) or failed[0]) if failed else "no address"
+        raise ConfigError(f"--scheduler: cannot resolve the host {host!r} of {address!r}: {why}")
+    return found
+
+
+def _recv_exactly(sock: socket.socket, n: int, deadline: float) -> bytes:
+    buf = bytearray()
+    while len(buf) < n:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        sock.settimeout(left)
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            raise ConnectionResetError("closed")
+        buf += chunk
+    return bytes(buf)
+
+
+def _read_handshake(host: str, port: int, address: str, deadline: float) -> None:
+    """Connect and read the handshake a Dask comm sends first: an 8-byte little-endian length,
+    then that many bytes of frames (a frame count, the frames' lengths, msgpack)."""
+    family, kind, proto, _, sockaddr = _resolve(host, port, address, deadline)[0]
+    sock = socket.socket(family, kind, proto)
+    try:
+        sock.settimeout(max(0.01, deadline - time.monotonic()))
+        try:
+            sock.connect(sockaddr)
+        except TimeoutError:
+            raise ConfigError(f"--scheduler: cannot connect to {address!r}: no answer within "
+                              f"{SCHEDULER_TIMEOUT_S:g} s") from None
+        except OSError as exc:
+            raise ConfigError(f"--scheduler: cannot connect to {address!r}: "
+                              f"{exc.strerror or exc}") from None
+        try:
+            head = _recv_exactly(sock, 8, deadline)
+            (length,) = struct.unpack("<Q", head)
+            if not 16 <= length <= _HANDSHAKE_MAX_BYTES:
+                raise _scheduler_error(address, f"it answered {head!r}, not Dask's handshake")
+            body = _recv_exactly(sock, length, deadline)
+        except TimeoutError:
+            raise _scheduler_error(address, f"it accepted the connection but sent no Dask "
+                                            f"handshake within {SCHEDULER_TIMEOUT_S:g} s") from None
+        except OSError as exc:
+            raise _scheduler_error(address, f"it closed the connection without a Dask "
+                                            f"handshake ({exc.strerror or exc})") from None
+        (n_frames,) = struct.unpack_from("<Q", body)
+        if not 1 <= n_frames <= 16 or b"pickle-protocol" not in body:
+            raise _scheduler_error(address, f"it answered {head + body[:24]!r}, not Dask's "
+                                            "handshake")
+    finally:
+        sock.close()
+
+
+def _identity(address: str, deadline: float) -> dict[str, Any]:
+    """The ``identity`` of the Dask server at ``address`` (its type: Scheduler, Worker, ...),
+    asked through distributed's own comm in a thread of its own (the caller may be inside an
+    event loop), given up at ``deadline``."""
+    from distributed.comm import connect
+
+    async def ask() -> Any:
+        left = max(0.01, deadline - time.monotonic())
+        comm = await asyncio.wait_for(connect(address, timeout=left), left)
+        try:
+            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}),
+                                   max(0.01, deadline - time.monotonic()))
+            return await asyncio.wait_for(comm.read(), max(0.01, deadline - time.monotonic()))
+        finally:
+            comm.abort()
+
+    out: list[Any] = []
+
+    def run() -> None:
+        try:
+            out.append(asyncio.run(ask()))
+        except BaseException as exc:  # reported below, in the caller's thread
+            out.append(exc)
+
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    t.join(max(0.0, deadline - time.monotonic()) + 1.0)
+    if t.is_alive() or not out:
+        raise _scheduler_error(address, f"it did not say who it is within "
+                                        f"{SCHEDULER_TIMEOUT_S:g} s")
+    if isinstance(out[0], BaseException):
+        exc = out[0]
+        raise _scheduler_error(address, " ".join(f"{type(exc).__name__}: {exc}".split())[:300])
+    if not isinstance(out[0], dict):
+        raise _scheduler_error(address, f"it answered {out[0]!r:.100} to identity")
+    return out[0]
+
+
+def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> dict[str, Any]:
+    """Refuse, within about ``timeout`` seconds, an address that is not a Dask scheduler
+    (:class:`ConfigError`, one line naming it and why); return the scheduler's identity
+    (``n_workers``, ...). A ``tcp://`` address (or a bare ``host:port``) gets Dask's handshake
+    read first with plain sockets, so that what is not Dask is never handed to distributed's
+    reader; other schemes (``tls://``, ...) are asked directly."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    deadline = time.monotonic() + float(timeout)
+    try:
+        scheme, loc = parse_address(address)
+        host, port = parse_host_port(loc)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"--scheduler: expected an address such as tcp://HOST:8786, got "
+                          f"{address!r} ({exc})") from None
+    if scheme not in _SCHEMES:
+        raise ConfigError(f"--scheduler: {address!r} has the scheme {scheme!r}; a Dask "
+                          f"scheduler's address is tcp://HOST:PORT (or {', '.join(_SCHEMES[1:])})")
+    if not host or not 0 < int(port) < 65536:
+        raise ConfigError(f"--scheduler: expected an address such as tcp://HOST:8786 (a host "
+                          f"and a port 1-65535), got {address!r}")
+    if scheme == "tcp":
+        _read_handshake(host, int(port), address, deadline)
+    ident = _identity(address, deadline)
+    if ident.get("type") != "Scheduler":
+        raise _scheduler_error(address, f"it is a Dask {ident.get('type', 'server')!s:.40}, "
+                                        "not a scheduler")
+    return ident
+
+
 @contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None, *,
                 processes: bool = True) -> Iterator[Any]:
@@ -69,6 +246,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers: expected a positive integer, got {workers}")
     if scheduler is not None:
+        check_scheduler(scheduler)
         try:
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
