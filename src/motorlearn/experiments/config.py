@@ -433,27 +433,31 @@ MAX_CONFIG_BYTES = 16 * 2**20
 """A configuration file larger than this is refused (``/dev/zero`` would never end)."""
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """The table of a TOML file; ConfigError (``config: ...``) for a file that cannot be
-    read, is larger than 16 MiB, is not UTF-8 or is not valid TOML."""
+def read_toml(path: str | Path, *, what: str = "config") -> dict[str, Any]:
+    """The table of a TOML file; ConfigError (``{what}: ...``, default ``config``) for a file
+    that cannot be read, is larger than 16 MiB, is not UTF-8, starts with a byte-order mark
+    or is not valid TOML."""
     p = Path(path)
     try:
         with open(p, "rb") as f:
             raw = f.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
-        raise ConfigError(f"config: cannot read {str(p)!r}: {exc.strerror or exc}") from None
+        raise ConfigError(f"{what}: cannot read {str(p)!r}: {exc.strerror or exc}") from None
     if len(raw) > MAX_CONFIG_BYTES:
-        raise ConfigError(f"config: {str(p)!r} is larger than {MAX_CONFIG_BYTES // 2**20} MiB; "
+        raise ConfigError(f"{what}: {str(p)!r} is larger than {MAX_CONFIG_BYTES // 2**20} MiB; "
                           "not a configuration file")
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raise ConfigError(f"{what}: {str(p)!r} starts with a byte-order mark (BOM), which TOML "
+                          "does not allow; save it as UTF-8 without BOM")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ConfigError(f"config: {str(p)!r} is not UTF-8 text (byte "
+        raise ConfigError(f"{what}: {str(p)!r} is not UTF-8 text (byte "
                           f"0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config: {str(p)!r} is not valid TOML: {exc}") from None
+        raise ConfigError(f"{what}: {str(p)!r} is not valid TOML: {exc}") from None
 
 
 def load_config(path: str | Path | None = None, *, seed: int | None = None) -> Config:
