@@ -59,6 +59,7 @@ from motorlearn.interrupts import raise_if_interrupted
 
 __all__ = [
     "MANIFEST_NAME",
+    "FolderLock",
     "RunFolder",
     "check_out_argument",
     "check_out_path",
@@ -240,6 +241,70 @@ def _rmtree(path: Path) -> None:
     shutil.rmtree(path, ignore_errors=True)
 
 
+# ----------------------------------------------------------------------------- the lock
+class FolderLock:
+    """The lock of an output folder ``target``: ``fcntl.flock`` on ``.<name>.lock`` beside it
+    (kept between runs; the kernel releases it when the holder dies, however it dies). The
+    holder writes its pid, host, command and start time into the file; a second holder is
+    refused with :class:`OutputFolderBusy` naming them. ``raw``: ``--out`` as given (for
+    messages). A context manager: ``with FolderLock(path, raw, "sweep"): ...``."""
+
+    def __init__(self, target: Path, raw: str, command: str) -> None:
+        self.path = Path(target).parent / f".{Path(target).name}.lock"
+        self.raw = raw
+        self.command = command
+        self._fd: int | None = None
+
+    def acquire(self) -> None:
+        """Take the lock, or raise OutputFolderBusy naming its holder."""
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        except OSError as exc:
+            raise OutputFolderError(
+                f"--out: cannot create the lock file {str(self.path)!r}: {exc.strerror}"
+            ) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            holder = ""
+            with contextlib.suppress(OSError):
+                holder = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise OutputFolderBusy(
+                    f"--out: {self.raw!r} is being written by another run "
+                    f"({holder or 'holder unknown'}); wait for it or choose another folder"
+                ) from None
+            raise OutputFolderError(
+                f"--out: cannot lock {str(self.path)!r}: {exc.strerror}") from None
+        info = (f"pid {os.getpid()} on {socket.gethostname()}, motorlearn {self.command}, "
+                f"started {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}")
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, (info + "\n").encode(), 0)
+        except OSError as exc:
+            os.close(fd)
+            raise OutputFolderError(
+                f"--out: cannot write the lock file {str(self.path)!r}: {exc.strerror}"
+            ) from None
+        self._fd = fd
+
+    def release(self) -> None:
+        """Release the lock (the file stays)."""
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, 0)
+            os.close(self._fd)  # closing releases the flock
+            self._fd = None
+
+    def __enter__(self) -> FolderLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
 # ----------------------------------------------------------------------------- the run folder
 class RunFolder:
     """Context manager around one run's output folder (see the module docstring).
@@ -258,8 +323,8 @@ class RunFolder:
         self.raw = os.fspath(out)
         self.command = command
         self.staging = self.target.parent / f"{self.target.name}.staging-{os.getpid()}"
-        self.lock_path = self.target.parent / f".{self.target.name}.lock"
-        self._lock_fd: int | None = None
+        self._lock = FolderLock(self.target, self.raw, command)
+        self.lock_path = self._lock.path
         self.committed = False
         self.manifest: dict[str, Any] | None = None
 
@@ -310,44 +375,10 @@ class RunFolder:
                 f"the run writes about {self.min_free_bytes / 2**20:.0f} MiB")
 
     def _acquire_lock(self) -> None:
-        try:
-            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
-        except OSError as exc:
-            raise OutputFolderError(
-                f"--out: cannot create the lock file {str(self.lock_path)!r}: {exc.strerror}"
-            ) from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
-            holder = ""
-            with contextlib.suppress(OSError):
-                holder = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
-            os.close(fd)
-            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise OutputFolderBusy(
-                    f"--out: {self.raw!r} is being written by another run "
-                    f"({holder or 'holder unknown'}); wait for it or choose another folder"
-                ) from None
-            raise OutputFolderError(
-                f"--out: cannot lock {str(self.lock_path)!r}: {exc.strerror}") from None
-        info = (f"pid {os.getpid()} on {socket.gethostname()}, motorlearn {self.command}, "
-                f"started {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}")
-        try:
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, (info + "\n").encode(), 0)
-        except OSError as exc:
-            os.close(fd)
-            raise OutputFolderError(
-                f"--out: cannot write the lock file {str(self.lock_path)!r}: {exc.strerror}"
-            ) from None
-        self._lock_fd = fd
+        self._lock.acquire()
 
     def _release_lock(self) -> None:
-        if self._lock_fd is not None:
-            with contextlib.suppress(OSError):
-                os.ftruncate(self._lock_fd, 0)
-            os.close(self._lock_fd)  # closing releases the flock
-            self._lock_fd = None
+        self._lock.release()
 
     def _recover(self) -> None:
         """Repair what a killed run left beside and inside the target (under the lock)."""
