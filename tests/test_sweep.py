@@ -292,7 +292,6 @@ def test_an_infeasible_point_is_refused_unrun_and_the_others_run(cluster, tmp_pa
 def test_a_sweep_whose_every_job_is_infeasible_exits_2_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "o"
     out.mkdir()
-    (out / "notes.txt").write_text("mine\n")
     # no --scheduler: a cluster would be started only if a job were left to run
     code = main(["sweep", "--config", str(TINY), "--seeds", "0:2", "--set",
                  "force_field.B_c=3e3,1e4", "--out", str(out)])
@@ -300,8 +299,8 @@ def test_a_sweep_whose_every_job_is_infeasible_exits_2_and_writes_nothing(tmp_pa
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "every job of the sweep is infeasible" in err
     assert "force_field.B_c=3000.0, seed=0: force_field.B_c: the PD loop diverges" in err
-    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
-    assert (out / "notes.txt").read_text() == "mine\n"
+    assert list(out.iterdir()) == []
+    assert [p.name for p in tmp_path.iterdir()] == ["o"]  # not even a lock file beside it
 
 
 @pytest.mark.parametrize(("argv", "named"), [

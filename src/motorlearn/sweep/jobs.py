@@ -62,13 +62,20 @@ class JobKind(Protocol):
         """Validate ``raw`` at ``seed``: (configuration object, canonical full dict)."""
         ...
 
+    def with_seed(self, config: Any, canonical: dict[str, Any],
+                  seed: int) -> tuple[Any, dict[str, Any]]:
+        """What :meth:`build` gives at ``seed`` for the ``config`` and ``canonical`` it gave at
+        another seed (the seed is the only difference; nothing else is validated again)."""
+        ...
+
     def run(self, config: Any) -> dict[str, Any]:
         """Run one configuration; its results as JSON types."""
         ...
 
-    def check(self, config: Any, *, force: bool = False) -> None:
+    def check(self, config: Any, *, force: bool = False) -> Any:
         """Refuse an infeasible configuration as the command would before running it
-        (raises :class:`~motorlearn.errors.InfeasibleConfig`)."""
+        (raises :class:`~motorlearn.errors.InfeasibleConfig`); else its
+        :class:`~motorlearn.experiments.feasibility.Estimate` (``run_s``, ``memory_bytes``)."""
         ...
 
 
@@ -93,10 +100,14 @@ class ReproduceKind:
         cfg = config_from_dict({**raw, "seed": int(seed)})
         return cfg, config_to_dict(cfg)
 
-    def check(self, config: Any, *, force: bool = False) -> None:
+    def with_seed(self, config: Any, canonical: dict[str, Any],
+                  seed: int) -> tuple[Any, dict[str, Any]]:
+        return config.with_seed(int(seed)), {**canonical, "seed": int(seed)}
+
+    def check(self, config: Any, *, force: bool = False) -> Any:
         from motorlearn.experiments.feasibility import check_reproduce
 
-        check_reproduce(config, force=force)
+        return check_reproduce(config, force=force)
 
     def run(self, config: Any) -> dict[str, Any]:
         from motorlearn.experiments.reproduce import reproduction_results
@@ -120,20 +131,14 @@ class CompareKind:
                     "interleaved.object3.pd_im"))
 
     def load_base(self, path: Path | None) -> dict[str, Any]:
-        import tomllib
-
         from motorlearn.experiments import compare
+        from motorlearn.experiments.config import read_toml
 
         p = Path(compare.DEFAULT_COMPARE_CONFIG) if path is None else Path(path)
         if path is None and not p.is_file():
             data: dict[str, Any] = {}
         else:
-            try:
-                data = tomllib.loads(p.read_text(encoding="utf-8"))
-            except OSError as exc:
-                raise ConfigError(f"--config: cannot read {str(p)!r}: {exc.strerror or exc}") from None
-            except tomllib.TOMLDecodeError as exc:
-                raise ConfigError(f"--config: {str(p)!r} is not valid TOML: {exc}") from None
+            data = read_toml(p, what="--config")
         self.build(data, 0)  # refuse a bad base configuration before any grid point
         return data
 
@@ -156,10 +161,18 @@ class CompareKind:
             for f in dataclasses.fields(cfg) if f.name not in ("source", "processes")}
         return cfg, canonical
 
-    def check(self, config: Any, *, force: bool = False) -> None:
+    def with_seed(self, config: Any, canonical: dict[str, Any],
+                  seed: int) -> tuple[Any, dict[str, Any]]:
+        import dataclasses
+
+        protocol = config.protocol.with_seed(int(seed))
+        return (dataclasses.replace(config, protocol=protocol),
+                {**canonical, "protocol": {**canonical["protocol"], "seed": int(seed)}})
+
+    def check(self, config: Any, *, force: bool = False) -> Any:
         from motorlearn.experiments.feasibility import check_compare
 
-        check_compare(config, force=force)
+        return check_compare(config, force=force)
 
     def run(self, config: Any) -> dict[str, Any]:
         from motorlearn.experiments import compare

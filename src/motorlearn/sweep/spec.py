@@ -17,7 +17,11 @@ job's configuration). A grid key is a dotted key of the job's configuration; sev
 joined by ``+`` are set together to each value (a force range on both axes). Every
 (grid point, seed) pair is a :class:`Job`; :func:`expand` builds and validates the job's
 configuration of every pair before any job runs and refuses the sweep with a
-:class:`~motorlearn.errors.ConfigError` naming the key.
+:class:`~motorlearn.errors.ConfigError` naming the key. A grid point's configuration is built
+and validated once, at its first seed; its other seeds differ from it only in the seed.
+
+Sizes: a sweep of more than :data:`MAX_JOBS` jobs is refused unless ``--force``, and one of
+more than :data:`MAX_JOBS_HARD` whatever (:func:`n_jobs` counts them without building any).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import itertools
 import json
 import math
 import tomllib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,16 +41,26 @@ from motorlearn.errors import ConfigError
 from motorlearn.sweep.jobs import JOB_KINDS, JobKind
 
 __all__ = [
+    "MAX_JOBS",
+    "MAX_JOBS_HARD",
     "GridAxis",
     "Job",
     "SweepSpec",
     "build_spec",
     "config_hash",
     "expand",
+    "n_jobs",
     "parse_seeds",
     "parse_set",
     "parse_values",
 ]
+
+
+MAX_JOBS = 10_000
+"""Jobs (grid points × seeds) above which a sweep is refused unless ``--force``."""
+MAX_JOBS_HARD = 100_000
+"""Jobs above which a sweep is refused whatever: every job's row is held in memory and
+``results.parquet`` is rewritten whole as jobs finish, and ``sweep.json`` lists every job."""
 
 
 @dataclass(frozen=True)
@@ -112,7 +127,7 @@ def parse_seeds(spec: Any, name: str = "--seeds") -> tuple[int, ...]:
         try:
             if ":" in text:
                 a, b = (int(x) for x in text.split(":", 1))
-                seeds = list(range(a, b))
+                seeds = range(a, b)  # counted before it is listed
             else:
                 seeds = [int(x) for x in text.split(",")]
         except ValueError:
@@ -120,6 +135,10 @@ def parse_seeds(spec: Any, name: str = "--seeds") -> tuple[int, ...]:
                               f"list of integers, got {spec!r}") from None
     else:
         raise ConfigError(f"{name}: expected \"A:B\" or a list of integers, got {spec!r}")
+    count = max(0, seeds.stop - seeds.start) if isinstance(seeds, range) else len(seeds)
+    if count > MAX_JOBS_HARD:
+        raise ConfigError(f"{name}: {spec!r} is {count:,} seeds; a sweep holds at most "
+                          f"{MAX_JOBS_HARD:,} jobs (split the seeds over several sweeps)")
     if not seeds:
         raise ConfigError(f"{name}: no seeds in {spec!r} (A:B runs A, ..., B-1: B must exceed A)")
     if min(seeds) < 0:
@@ -194,13 +213,9 @@ def _axis(key: str, values: Any) -> GridAxis:
 
 
 def _read_toml(path: str | Path, name: str = "--config") -> dict[str, Any]:
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{name}: cannot read {str(p)!r}: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{name}: {str(p)!r} is not valid TOML: {exc}") from None
+    from motorlearn.experiments.config import read_toml
+
+    return read_toml(path, what=name)
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -260,9 +275,14 @@ def build_spec(config: str | Path | None = None, *, seeds: str | None = None,
     if not isinstance(grid_table, dict):
         raise ConfigError(f"sweep.grid: expected a table, got {grid_table!r}")
     axes: dict[str, GridAxis] = {k: _axis(k, v) for k, v in grid_table.items()}
+    given: dict[str, str] = {}
     for text in sets:
         a = parse_set(text)
-        axes[a.key] = a
+        if a.key in given:
+            raise ConfigError(f"--set: {a.key} given twice ({given[a.key]!r} and {text!r}); "
+                              "give all its values in one --set")
+        given[a.key] = text
+        axes[a.key] = a  # a --set replaces the sweep file's values of its key
     seen: dict[str, str] = {}
     for a in axes.values():
         for p in a.paths:
@@ -299,28 +319,51 @@ def config_hash(job: str, canonical: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def expand(spec: SweepSpec) -> list[Job]:
-    """Every (grid point, seed) pair as a :class:`Job`, each configuration built and validated.
+def n_jobs(spec: SweepSpec) -> int:
+    """The number of jobs of ``spec`` (grid points × seeds), without building any."""
+    return len(spec.seeds) * math.prod(len(a.values) for a in spec.grid)
 
-    Raises :class:`ConfigError` naming the key (and the grid point) on the first refusal,
-    before anything runs. Grid points in the order of the grid's product, seeds innermost.
-    """
-    kind = spec.kind
-    points = list(itertools.product(*(a.values for a in spec.grid))) if spec.grid else [()]
-    jobs: list[Job] = []
-    hashes: dict[str, str] = {}
-    for values in points:
+
+def grid_points(spec: SweepSpec) -> Iterator[tuple[tuple[tuple[str, Any], ...], dict[str, Any]]]:
+    """Each grid point, in the order of the grid's product: ``((key, value), ...)`` and the
+    raw configuration with its values set."""
+    for values in itertools.product(*(a.values for a in spec.grid)):
         point = tuple((a.key, v) for a, v in zip(spec.grid, values, strict=True))
         raw = copy.deepcopy(spec.base)
         for a, v in zip(spec.grid, values, strict=True):
             for p in a.paths:
                 _set_path(raw, p, v)
+        yield point, raw
+
+
+def build_point(spec: SweepSpec, point: tuple[tuple[str, Any], ...], raw: dict[str, Any],
+                seed: int) -> tuple[Any, dict[str, Any]]:
+    """The validated configuration of a grid point at ``seed`` (:meth:`JobKind.build`); a
+    refusal names the grid point."""
+    try:
+        return spec.kind.build(raw, seed)
+    except ConfigError as exc:
+        where = ", ".join(f"{k}={_text(v)}" for k, v in point)
+        raise ConfigError(f"{exc}" + (f" (grid point {where})" if where else "")) from None
+
+
+def expand(spec: SweepSpec) -> list[Job]:
+    """Every (grid point, seed) pair as a :class:`Job`, each configuration built and validated
+    (once per grid point, at its first seed; the other seeds replace only the seed).
+
+    Raises :class:`ConfigError` naming the key (and the grid point) on the first refusal,
+    before anything runs. Grid points in the order of the grid's product, seeds innermost.
+    """
+    kind = spec.kind
+    jobs: list[Job] = []
+    hashes: dict[str, str] = {}
+    for point, raw in grid_points(spec):
+        first: tuple[Any, dict[str, Any]] | None = None
         for seed in spec.seeds:
-            try:
-                cfg, canonical = kind.build(raw, seed)
-            except ConfigError as exc:
-                where = ", ".join(f"{k}={_text(v)}" for k, v in point)
-                raise ConfigError(f"{exc}" + (f" (grid point {where})" if where else "")) from None
+            if first is None:
+                cfg, canonical = first = build_point(spec, point, raw, seed)
+            else:
+                cfg, canonical = kind.with_seed(*first, seed)
             h = config_hash(spec.job, canonical)
             job = Job(len(jobs), point, seed, cfg, h)
             if h in hashes:
