@@ -283,13 +283,13 @@ def test_a_config_that_is_not_utf8_toml_is_one_line_and_exit_2(content, named, t
     assert not out.exists()
 
 
-def test_a_sweep_files_base_config_that_is_not_utf8_is_one_line_and_exit_2(tmp_path, startup):
-    (tmp_path / "base.toml").write_bytes(b"seed = 1 # \xe9\n")
+def test_a_bom_in_a_sweep_files_base_config_is_one_line_and_exit_2(tmp_path, startup):
+    (tmp_path / "base.toml").write_bytes(b"\xef\xbb\xbfseed = 1\n")
     sweep = tmp_path / "sweep.toml"
     sweep.write_text('[sweep]\nseeds = "0:1"\nconfig = "base.toml"\n')
     code, _, err, _ = _motorlearn("sweep", "--config", str(sweep), "--out", str(tmp_path / "o"),
                                   timeout=startup + 30)
-    _one_line_error(code, err, "base.toml", "not UTF-8")
+    _one_line_error(code, err, "base.toml", "byte-order mark")
 
 
 def test_a_compare_config_that_is_not_utf8_is_one_line_and_exit_2(tmp_path, startup):
