@@ -176,6 +176,8 @@ def test_a_real_scheduler_passes_the_check_and_reports_its_workers():
         assert ident["type"] == "Scheduler" and ident["n_workers"] == 0
         bare = cluster.scheduler_address.removeprefix("tcp://")
         assert check_scheduler(bare)["address"] == cluster.scheduler_address
+        port = bare.rsplit(":", 1)[1]
+        assert check_scheduler(f"tcp://localhost:{port}")["type"] == "Scheduler"
     with pytest.raises(ConfigError, match="--scheduler"):
         check_scheduler("http://127.0.0.1:80")
 

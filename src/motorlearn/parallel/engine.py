@@ -133,18 +133,26 @@ def _recv_exactly(sock: socket.socket, n: int, deadline: float) -> bytes:
 def _read_handshake(host: str, port: int, address: str, deadline: float) -> None:
     """Connect and read the handshake a Dask comm sends first: an 8-byte little-endian length,
     then that many bytes of frames (a frame count, the frames' lengths, msgpack)."""
-    family, kind, proto, _, sockaddr = _resolve(host, port, address, deadline)[0]
-    sock = socket.socket(family, kind, proto)
-    try:
+    sock: socket.socket | None = None
+    failure: OSError | None = None
+    for family, kind, proto, _, sockaddr in _resolve(host, port, address, deadline):
+        sock = socket.socket(family, kind, proto)
         sock.settimeout(max(0.01, deadline - time.monotonic()))
         try:
             sock.connect(sockaddr)
+            break
         except TimeoutError:
+            sock.close()
             raise ConfigError(f"--scheduler: cannot connect to {address!r}: no answer within "
                               f"{SCHEDULER_TIMEOUT_S:g} s") from None
-        except OSError as exc:
-            raise ConfigError(f"--scheduler: cannot connect to {address!r}: "
-                              f"{exc.strerror or exc}") from None
+        except OSError as exc:  # the name's next address (IPv4 after IPv6), else refused
+            sock.close()
+            sock = None
+            failure = exc
+    if sock is None:
+        raise ConfigError(f"--scheduler: cannot connect to {address!r}: "
+                          f"{getattr(failure, 'strerror', None) or failure}")
+    try:
         try:
             head = _recv_exactly(sock, 8, deadline)
             (length,) = struct.unpack("<Q", head)
@@ -208,7 +216,8 @@ def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> dict[
     (:class:`ConfigError`, one line naming it and why); return the scheduler's identity
     (``n_workers``, ...). A ``tcp://`` address (or a bare ``host:port``) gets Dask's handshake
     read first with plain sockets, so that what is not Dask is never handed to distributed's
-    reader; other schemes (``tls://``, ...) are asked directly."""
+    reader, then asked for its identity; other schemes (``tls://``, ...) need the security
+    settings the client is given, so only their address is checked here (empty identity)."""
     from distributed.comm.addressing import parse_address, parse_host_port
 
     deadline = time.monotonic() + float(timeout)
@@ -224,8 +233,9 @@ def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> dict[
     if not host or not 0 < int(port) < 65536:
         raise ConfigError(f"--scheduler: expected an address such as tcp://HOST:8786 (a host "
                           f"and a port 1-65535), got {address!r}")
-    if scheme == "tcp":
-        _read_handshake(host, int(port), address, deadline)
+    if scheme != "tcp":
+        return {}
+    _read_handshake(host, int(port), address, deadline)
     ident = _identity(address, deadline)
     if ident.get("type") != "Scheduler":
         raise _scheduler_error(address, f"it is a Dask {ident.get('type', 'server')!s:.40}, "

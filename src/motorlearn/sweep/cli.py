@@ -47,16 +47,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="what each job runs (default: the sweep file's, else reproduce)")
     p.add_argument("--out", default="runs/sweep", help="output directory")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the local cluster (default: this machine's cores)")
+                   help="worker processes of the local cluster (default and most: this "
+                        "machine's cores; never more than the jobs)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="use an existing Dask cluster, e.g. tcp://10.0.0.1:8786")
+                   help="use an existing Dask cluster, e.g. tcp://10.0.0.1:8786 (it must "
+                        "answer as a Dask scheduler within 5 s)")
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in --out: skip jobs with an ok row of the same "
                         "config hash and code version")
     p.add_argument("--force", action="store_true",
                    help="run grid points whose estimated run time or counts exceed the limits "
-                        "(as reproduce --force); unstable or too large points are refused "
-                        "whatever")
+                        "(as reproduce --force), and sweeps of more than 10,000 jobs or 24 h "
+                        "(estimated); unstable or too large points, and sweeps of more than "
+                        "100,000 jobs, are refused whatever")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
