@@ -86,6 +86,16 @@ def test_seeds_beyond_what_a_sweep_holds_are_refused_without_being_listed(tmp_pa
     _one_line_error(code, err, "--seeds", "at most 100,000")
 
 
+def test_a_sweep_estimated_above_24_h_on_its_workers_is_refused(tmp_path, startup):
+    # 1,000 object epochs: about 15 min per job (estimated, at least); 200 jobs on one worker
+    out = tmp_path / "o"
+    code, _, err, _ = _motorlearn("sweep", "--seeds", "0:200", "--set", "objects.n_epochs=1000",
+                                  "--workers", "1", "--out", str(out), timeout=startup + 30)
+    _one_line_error(code, err, "--seeds", "200 jobs", "on 1 worker", "more than 24 h",
+                    "--force")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_workers_are_capped_at_the_cores_and_the_jobs():
     cores = default_workers()
     n, note = local_workers(1000, 1)

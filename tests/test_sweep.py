@@ -377,6 +377,22 @@ def test_config_hash_is_stable_and_sees_every_key():
     assert not {j.config_hash for j in a} & {j.config_hash for j in c}
 
 
+@pytest.mark.parametrize(("config", "job"), [(TINY, "reproduce"),
+                                           (ROOT / "tests/data/compare_tiny.toml", "compare")])
+def test_a_points_other_seeds_are_the_jobs_a_full_build_gives(config, job):
+    # expand builds a grid point once and replaces the seed: the same configurations and
+    # config hashes (which --resume matches) as building every job
+    from motorlearn.sweep.jobs import JOB_KINDS
+    from motorlearn.sweep.spec import config_hash
+
+    spec = build_spec(config, seeds="3,0,11", job=job)
+    jobs = expand(spec)
+    assert [j.seed for j in jobs] == [3, 0, 11]
+    for j in jobs:
+        cfg, canonical = JOB_KINDS[job].build(spec.base, j.seed)
+        assert j.config == cfg and j.config_hash == config_hash(job, canonical)
+
+
 def test_wilson_interval_against_its_formula_and_known_values():
     # 8 of 10: (0.4902, 0.9433); 81 of 263: (0.2553, 0.3662) (Newcombe 1998, method 3)
     lo, hi = wilson_interval(8, 10)
