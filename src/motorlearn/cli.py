@@ -43,11 +43,17 @@ from typing import Any
 from motorlearn.errors import (
     ConfigError,
     MotorlearnError,
-    OutputFolderError,
+    OutputPathError,
     PlantDiverged,
     RunFailed,
 )
-from motorlearn.interrupts import catching_interrupts, interrupted, run_ended
+from motorlearn.interrupts import (
+    Terminated,
+    catching_interrupts,
+    interrupted,
+    interruption,
+    run_ended,
+)
 
 __all__ = ["SUBCOMMANDS", "Subcommand", "UsageError", "build_parser", "classify", "main"]
 
@@ -260,8 +266,10 @@ def classify(exc: BaseException, command: str) -> tuple[int, str]:
     module docstring)."""
     if isinstance(exc, UsageError):
         return 2, _one_line(exc)
-    if isinstance(exc, ConfigError | OutputFolderError):
+    if isinstance(exc, ConfigError | OutputPathError):
         return 2, f"{command}: error: {_one_line(exc)}"
+    if isinstance(exc, Terminated):
+        return 143, f"{command}: terminated (SIGTERM); the output folder was left as it was"
     if isinstance(exc, KeyboardInterrupt):
         return 130, f"{command}: interrupted; the output folder was left as it was"
     if isinstance(exc, SystemExit):
@@ -314,7 +322,7 @@ def _run(argv: list[str], err: Any) -> int:
         # to stop, and what an interrupt breaks on its way out is not a bug to report (one
         # raised inside numba, just after a run took its folder's lock, ended in a KeyError
         # from numba). --debug still shows the traceback of what was raised.
-        code, text = classify(KeyboardInterrupt() if interrupted() else exc, command)
+        code, text = classify(interruption() if interrupted() else exc, command)
         if debug:
             _say(err, "".join(traceback.format_exception(exc)).rstrip())
         elif code == 1 and "--debug" not in text:

@@ -7,8 +7,10 @@
   compiled and the Python path alike, at the first non-finite state.
 - :class:`InfeasibleConfig` (a ``ConfigError``): valid values that cannot run here (unstable,
   too much memory, too long without ``--force``).
-- :class:`OutputFolderError`, :class:`OutputFolderBusy`: ``--out`` cannot take the run, or
-  another run holds it.
+- :class:`OutputPathError`: an output path (a file option such as ``fit --out``) that must
+  not be written: a device, FIFO, socket, folder, or a link to one.
+- :class:`OutputFolderError` (an ``OutputPathError``), :class:`OutputFolderBusy`: ``--out``
+  cannot take the run, or another run holds it.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ __all__ = [
     "MotorlearnError",
     "OutputFolderBusy",
     "OutputFolderError",
+    "OutputPathError",
     "PlantDiverged",
     "RunFailed",
 ]
@@ -55,7 +58,13 @@ class InfeasibleConfig(ConfigError):
     names the key, the value and the estimate."""
 
 
-class OutputFolderError(MotorlearnError, ValueError):
+class OutputPathError(MotorlearnError, ValueError):
+    """An output path that must not be written (a device, FIFO, socket or folder where a file
+    is to be written, or a link to one); the message names the option and the path. Raised
+    before anything is computed, and again by the write itself."""
+
+
+class OutputFolderError(OutputPathError):
     """``--out`` cannot receive a run (an existing file, an unwritable or foreign folder); the
     message names the path and why. Raised before anything is computed."""
 

@@ -30,6 +30,10 @@ when it returns. A ``KeyboardInterrupt`` that a finaliser swallowed is not repor
 error raised after a remembered interrupt as the interrupt. Outside
 :func:`catching_interrupts` (a library call, a notebook) nothing changes and
 :func:`raise_if_interrupted` is a no-op.
+
+SIGTERM (``kill``, a job scheduler's stop, a closed session) is handled the same way, so that
+a run stopped so leaves its output folder as it was and removes its staging folder: it raises
+:class:`Terminated`, a ``KeyboardInterrupt``, which the command line reports with exit 143.
 """
 
 from __future__ import annotations
@@ -44,8 +48,9 @@ from collections.abc import Iterable, Iterator
 from types import FrameType
 from typing import Any
 
-__all__ = ["ALWAYS_DEFERRING", "DEFERRING", "GRACE_S", "RETRY_S", "catching_interrupts",
-           "interrupted", "raise_if_interrupted", "run_ended"]
+__all__ = ["ALWAYS_DEFERRING", "DEFERRING", "GRACE_S", "RETRY_S", "Terminated",
+           "catching_interrupts", "interrupted", "interruption", "raise_if_interrupted",
+           "run_ended"]
 
 ALWAYS_DEFERRING: dict[str, tuple[str, ...] | None] = {
     "llvmlite.binding": None,
@@ -67,10 +72,21 @@ GRACE_S = 2.0
 RETRY_S = 0.05
 """Seconds between attempts to deliver a deferred (or swallowed) interrupt."""
 
-_state: dict[str, Any] = {"pending": False, "active": False, "timer": None, "since": None}
+_state: dict[str, Any] = {"pending": False, "active": False, "timer": None, "since": None,
+                          "signal": None}
 # guards "active" and "timer" against the retry thread; reentrant, since a SIGINT can run the
 # handler in the main thread while that thread holds it
 _lock = threading.RLock()
+
+
+class Terminated(KeyboardInterrupt):
+    """The run was stopped by SIGTERM (handled as a Ctrl-C, reported with exit 143)."""
+
+
+def interruption() -> KeyboardInterrupt:
+    """The exception that stands for the signal that arrived: :class:`Terminated` for SIGTERM,
+    ``KeyboardInterrupt`` for SIGINT (and when none did)."""
+    return Terminated() if _state["signal"] == signal.SIGTERM else KeyboardInterrupt()
 
 
 def _in(name: str, modules: Iterable[str]) -> str | None:
@@ -103,7 +119,7 @@ def _resend() -> None:
     with _lock:
         _state["timer"] = None
         if _state["active"]:
-            os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), _state["signal"] or signal.SIGINT)
 
 
 def _retry_later() -> None:
@@ -120,6 +136,8 @@ def _on_sigint(signum: int, frame: FrameType | None) -> None:
     if not _state["active"]:  # (a retry delivered as the block ends: already handled)
         return
     _state["pending"] = True
+    if _state["signal"] is None:
+        _state["signal"] = signum
     always, deferring = _deferring_frames(frame)
     now = time.monotonic()
     if _state["since"] is None:
@@ -128,11 +146,11 @@ def _on_sigint(signum: int, frame: FrameType | None) -> None:
         _retry_later()
         return
     _state["since"] = None
-    raise KeyboardInterrupt
+    raise interruption()
 
 
 def interrupted() -> bool:
-    """Whether a SIGINT arrived while :func:`catching_interrupts` was active."""
+    """Whether a SIGINT or SIGTERM arrived while :func:`catching_interrupts` was active."""
     return _state["pending"]
 
 
@@ -148,28 +166,30 @@ def run_ended() -> None:
 
 
 def raise_if_interrupted() -> None:
-    """Raise ``KeyboardInterrupt`` if a SIGINT arrived (even one whose exception a finaliser
-    swallowed, or one still waiting to leave numba); otherwise nothing."""
+    """Raise :func:`interruption` if a SIGINT or SIGTERM arrived (even one whose exception a
+    finaliser swallowed, or one still waiting to leave numba); otherwise nothing."""
     if _state["pending"]:
-        raise KeyboardInterrupt
+        raise interruption()
 
 
 @contextlib.contextmanager
 def catching_interrupts() -> Iterator[None]:
-    """Within the block, SIGINT is remembered, kept out of numba and llvmlite, and raised
-    again if a finaliser swallows it (see the module docstring).
+    """Within the block, SIGINT and SIGTERM are remembered, kept out of numba and llvmlite,
+    and raised again if a finaliser swallows them (see the module docstring).
 
-    Only the main thread can install signal handlers; elsewhere the block changes nothing. So
-    it does where SIGINT is ignored (a job a shell script started in the background):
-    the interrupt is not the process's to take."""
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
+    Only the main thread can install signal handlers; elsewhere the block changes nothing. A
+    signal the process ignores stays ignored (a job a shell script started in the background
+    ignores SIGINT: the interrupt is not the process's to take)."""
+    handled = [] if threading.current_thread() is not threading.main_thread() else [
+        s for s in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(s) is not signal.SIG_IGN]
+    if not handled:
         yield
         return
     _state["pending"] = False
     _state["since"] = None
+    _state["signal"] = None
     _state["active"] = True
-    previous_handler = signal.signal(signal.SIGINT, _on_sigint)
+    previous_handlers = {s: signal.signal(s, _on_sigint) for s in handled}
     previous_hook = sys.unraisablehook
 
     def hook(unraisable: Any) -> None:
@@ -183,8 +203,10 @@ def catching_interrupts() -> Iterator[None]:
         yield
     finally:
         run_ended()
-        # (signal.signal runs any SIGINT already delivered first, with the handler above,
+        # (signal.signal runs any signal already delivered first, with the handler above,
         # which ignores it now that the block is inactive)
-        signal.signal(signal.SIGINT, previous_handler)
+        for s, previous in previous_handlers.items():
+            signal.signal(s, previous)
         sys.unraisablehook = previous_hook
         _state["pending"] = False
+        _state["signal"] = None

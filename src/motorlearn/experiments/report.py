@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from motorlearn.experiments.files import atomic_write_text
+from motorlearn.outputs import dumps_json
 
 __all__ = [
     "PAPER_TABLE3",
@@ -29,8 +29,9 @@ PAPER_RFS = 80
 
 
 def atomic_write_json(path: Path, data: Any) -> None:
-    """JSON (indented, NaN refused) written atomically."""
-    atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False, default=_json_default) + "\n")
+    """Strict JSON (indented; a non-finite number is null, :func:`motorlearn.outputs.dumps_json`)
+    written atomically."""
+    atomic_write_text(path, dumps_json(data, indent=2, default=_json_default) + "\n")
 
 
 def _json_default(o: Any) -> Any:

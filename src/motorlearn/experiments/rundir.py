@@ -56,6 +56,7 @@ from typing import Any
 
 from motorlearn.errors import OutputFolderBusy, OutputFolderError
 from motorlearn.interrupts import raise_if_interrupted
+from motorlearn.outputs import check_output_folder, dumps_json
 
 __all__ = [
     "MANIFEST_NAME",
@@ -148,15 +149,10 @@ def _numbered(name: str, prefix: str) -> bool:
 
 # ----------------------------------------------------------------------------- checks
 def check_out_argument(out: str | os.PathLike) -> None:
-    """The checks every subcommand's ``--out`` gets (the CLI applies them to all): not empty
-    (which would write into the current folder), no NUL byte, not an existing file."""
-    raw = os.fspath(out)
-    if raw.strip() == "":
-        raise OutputFolderError("--out: empty path; name the folder to write the run into")
-    if "\0" in raw:
-        raise OutputFolderError(f"--out: {raw!r} contains a NUL byte")
-    if os.path.lexists(raw) and not os.path.isdir(raw):
-        raise OutputFolderError(f"--out: {raw!r} exists and is not a folder")
+    """The checks every subcommand's ``--out`` gets (the CLI applies them to all):
+    :func:`motorlearn.outputs.check_output_folder` (not empty, no NUL byte, a folder, a link to
+    one or a new name; not a file, device, FIFO, socket or a link to one)."""
+    check_output_folder(out, "--out")
 
 
 def check_out_path(out: str | os.PathLike, outputs: Iterable[str] = ()) -> Path:
@@ -400,7 +396,7 @@ class RunFolder:
         }
         from motorlearn.experiments.files import atomic_write_text
 
-        atomic_write_text(self.staging / MANIFEST_NAME, json.dumps(manifest, indent=1) + "\n")
+        atomic_write_text(self.staging / MANIFEST_NAME, dumps_json(manifest, indent=1) + "\n")
         with open(self.staging / MANIFEST_NAME, "rb") as f:
             os.fsync(f.fileno())
         _fsync_dir(self.staging)

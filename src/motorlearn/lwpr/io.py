@@ -13,8 +13,8 @@ float64/int64 arrays, no pickled objects) with the members
 
 Loading checks the kind, the version, every shape, and the checksum, and raises
 :class:`LWPRFormatError` (a ``ValueError``) for any truncated, corrupted, foreign or
-wrong-version file. Writing is atomic: a temporary file in the target directory, fsync,
-then ``os.replace``.
+wrong-version file. Writing is atomic (:func:`motorlearn.outputs.atomic_write`): a temporary
+file in the target directory, fsync, then ``os.replace``; only a regular file is replaced.
 """
 
 from __future__ import annotations
@@ -22,11 +22,12 @@ from __future__ import annotations
 import hashlib
 import io
 import os
-import tempfile
 import zipfile
 from typing import Any
 
 import numpy as np
+
+from motorlearn.outputs import atomic_write
 
 from . import parameters as prm
 from ._layout import (
@@ -249,59 +250,18 @@ def from_state_dict(d: Any, source: str = "state") -> tuple[int, int, np.ndarray
     return n_in, n_out, hp, fl, il
 
 
-def save_target(path: str | os.PathLike) -> str:
-    """The file :func:`save_npz` replaces for ``path``: ``path`` itself if it is a regular
-    file or a new name, the file a symbolic link points to (the link is kept); ValueError
-    for a directory, device, FIFO or socket, which an ``os.replace`` would destroy."""
-    import stat
-
-    path = os.path.realpath(os.fspath(path))
-    try:
-        mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        return path
-    if not stat.S_ISREG(mode):
-        kind = ("a directory" if stat.S_ISDIR(mode) else "a device" if stat.S_ISCHR(mode)
-                or stat.S_ISBLK(mode) else "a FIFO" if stat.S_ISFIFO(mode) else
-                "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
-        raise ValueError(f"path: {path!r} is {kind}; LWPR.save writes a regular file "
-                         "(a new name or an existing file)")
-    return path
-
-
-def _umask() -> int:
-    """The process umask, read without changing it where Linux tells it (thread-safe)."""
-    try:
-        with open("/proc/self/status", encoding="ascii") as f:
-            for line in f:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    umask = os.umask(0o022)
-    os.umask(umask)
-    return umask
-
-
 def save_npz(path: str | os.PathLike, arrays: dict[str, Any]) -> None:
-    """Write ``arrays`` to ``path`` atomically (temp file in the same directory + os.replace),
-    with the mode an ordinary ``open`` gives (0666 less the umask); see :func:`save_target`."""
-    path = save_target(path)
-    directory = os.path.dirname(path)
-    fd, tmp = tempfile.mkstemp(prefix=".lwpr-", suffix=".tmp", dir=directory)
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb") as fh:
+    """Write ``arrays`` to ``path`` atomically, a regular file only: a new name, an existing
+    file, or the file a symbolic link leads to (the link is kept); a directory, device, FIFO or
+    socket, which an ``os.replace`` would destroy, is refused with
+    :class:`~motorlearn.errors.OutputPathError` (a ``ValueError``). See
+    :func:`motorlearn.outputs.atomic_write`."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+
+    atomic_write(path, write, option="path", writer="LWPR.save")
 
 
 def load_npz(path: str | os.PathLike) -> tuple[int, int, np.ndarray, list, list]:

@@ -12,6 +12,13 @@ noise, y_n = x_n(θ) + ε_n, ε_n ~ N(0, σ²), on the trials where a value is g
   feedback noise: L(θ) ≈ (1/R) Σ_r Π_n N(y_n; x_n^r(θ), σ_m²). The runs use fixed seeds (common
   random numbers), so the estimate is a deterministic function of θ, minimised by
   ``scipy.optimize.differential_evolution`` (global) or on a grid.
+
+A parameter in ``fixed`` is held at its value and not fitted; naming it in ``params`` too is
+refused. Data that cannot inform a fit are refused before it (:class:`ConfigError`): fewer than
+two measured trials, measured values without variance, no trial with an error to learn from
+(every trial a channel trial, or the perturbation 0 on all others), values beyond
+:data:`MAX_ABS`. The result flags (``FitResult.flags``) a fitted parameter that ends at a
+bound of its search, or that no start of the search moved (the data do not depend on it).
 """
 
 from __future__ import annotations
@@ -33,7 +40,14 @@ from motorlearn.memory.state_space import (
     multi_rate_kernel,
 )
 
-__all__ = ["FitResult", "coin_log_likelihood", "fit"]
+__all__ = ["MAX_ABS", "FitResult", "coin_log_likelihood", "fit"]
+
+MAX_ABS = 1e6
+"""Largest magnitude accepted in the perturbation and the curve [units of the reference field,
+typically ±1]: the models' output is in those units, and larger values overflow the likelihood."""
+
+AT_BOUND = 1e-6
+"""A fitted value within this fraction of its search range of a bound is flagged as at it."""
 
 _STATE_SPACE: dict[str, type[StateSpaceModel]] = {"single_state": SingleStateModel,
                                                   "two_state": TwoStateModel}
@@ -45,7 +59,11 @@ COIN_DEFAULT_FIT = ("sigma_process_noise",)
 class FitResult:
     """A maximum-likelihood fit: all parameters (fitted and fixed), which were fitted, the
     log-likelihood at the optimum, the noise s.d. σ [units of the curve], the number of measured
-    trials, AIC = 2k − 2 log L and BIC = k log n − 2 log L (k counts σ for the deterministic models)."""
+    trials, AIC = 2k − 2 log L and BIC = k log n − 2 log L (k counts σ for the deterministic models).
+    ``fixed`` names the parameters held at a value given to the fit; ``flags`` lists, per fitted
+    parameter, ``"at_lower_bound"``, ``"at_upper_bound"``, ``"did_not_move"`` (no start of the
+    search moved it: the data do not inform it) or ``"no_effect"`` (COIN: the likelihood was
+    the same at every value tried)."""
 
     model: str
     params: dict[str, Any]
@@ -56,6 +74,8 @@ class FitResult:
     aic: float
     bic: float
     details: dict[str, Any] = field(default_factory=dict)
+    fixed: tuple[str, ...] = ()
+    flags: dict[str, list[str]] = field(default_factory=dict)
 
     def build(self):
         """The model with the fitted parameters."""
@@ -65,6 +85,7 @@ class FitResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {"model": self.model, "params": self.params, "fitted": list(self.fitted),
+                "fixed": list(self.fixed), "flags": self.flags,
                 "log_likelihood": self.log_likelihood, "sigma": self.sigma,
                 "n_observations": self.n_observations, "aic": self.aic, "bic": self.bic,
                 "details": self.details}
@@ -79,10 +100,32 @@ def _measured(adaptation: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
         raise ConfigError(f"adaptation: expected one value per trial ({n}), got {y.shape[0]}")
     if np.any(np.isinf(y)):
         raise ConfigError("adaptation: must be finite or NaN (not measured), got an infinite value")
+    _check_magnitude("adaptation", y)
     obs = np.flatnonzero(~np.isnan(y))
     if obs.size < 2:
         raise ConfigError(f"adaptation: needs at least 2 measured trials, got {obs.size}")
+    if np.ptp(y[obs]) == 0.0:
+        raise ConfigError(f"adaptation: has no variance (every measured trial is "
+                          f"{float(y[obs[0]])!r}); no parameter can be fitted to it")
     return y, obs
+
+
+def _check_magnitude(name: str, values: np.ndarray) -> None:
+    big = np.flatnonzero(np.abs(np.nan_to_num(values)) > MAX_ABS)
+    if big.size:
+        raise ConfigError(f"{name}: trial {int(big[0]) + 1} is {float(values[big[0]])!r}, beyond "
+                          f"±{MAX_ABS:g} (the units of the reference field, typically ±1)")
+
+
+def _check_informative(seq) -> None:
+    """Refuse a paradigm without an error to learn from: every model's output stays at 0."""
+    _check_magnitude("perturbation", seq.perturbation)
+    if bool(np.all(seq.channel)):
+        raise ConfigError("channel: every trial is a channel trial; with no error to learn "
+                          "from, no parameter can be fitted")
+    if not np.any(seq.perturbation[~seq.channel] != 0.0):
+        raise ConfigError("perturbation: is 0 on every trial that is not a channel trial; with "
+                          "no error to learn from, no parameter can be fitted")
 
 
 def _names(model_cls, params: Any, default: tuple[str, ...]) -> tuple[str, ...]:
@@ -90,6 +133,9 @@ def _names(model_cls, params: Any, default: tuple[str, ...]) -> tuple[str, ...]:
     names = tuple(default if params is None else params)
     if not names:
         raise ConfigError("params: name at least one parameter to fit")
+    if len(set(names)) < len(names):
+        twice = next(nm for nm in names if names.count(nm) > 1)
+        raise ConfigError(f"params: {twice!r} is named twice")
     for nm in names:
         if nm not in declared:
             raise ConfigError(f"params: unknown parameter {nm!r} of {model_cls.name} (known: {', '.join(declared)})")
@@ -105,18 +151,27 @@ def fit(model: str, adaptation: Any, perturbation: Any, channel: Any = None, cue
     """Fit ``model`` ("single_state", "two_state" or "coin") to the per-trial curve ``adaptation``
     on the paradigm (``perturbation``, ``channel``, ``cues``); see the module docstring.
 
-    ``params`` names the parameters to fit (default: all for the state-space models,
-    ``COIN_DEFAULT_FIT`` for COIN); ``fixed`` sets others; ``bounds`` overrides the declared
+    ``params`` names the parameters to fit (default: all but the fixed ones for the
+    state-space models, ``COIN_DEFAULT_FIT`` for COIN); ``fixed`` holds others at a value (a
+    parameter cannot be in both); ``bounds`` overrides the declared
     search bounds. COIN only: ``method`` "differential_evolution" or "grid" (``grid_points`` per
     parameter), ``runs`` particle filters per likelihood, ``seed`` their first seed,
     ``maxiter``/``popsize`` of differential evolution.
     """
     seq = trial_sequence(perturbation, channel, cues)
     y, obs = _measured(adaptation, len(seq))
+    _check_informative(seq)
     fixed = dict(fixed or {})
+    both = [nm for nm in (params or ()) if nm in fixed]
+    if both:
+        raise ConfigError(f"fix.{both[0]}: is named in params too; a parameter is either "
+                          "fitted or fixed")
     if model in _STATE_SPACE:
         return _fit_state_space(_STATE_SPACE[model], seq, y, obs, params, fixed, bounds or {})
     if model == "coin":
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not (
+                0 <= seed < 2**32):
+            raise ConfigError(f"seed: expected an integer in [0, 2**32), got {seed!r}")
         return _fit_coin(seq, y, obs, params, fixed, bounds or {}, method, runs, seed, grid_points,
                          maxiter, popsize)
     raise ConfigError(f"model: expected one of single_state, two_state, coin, got {model!r}")
@@ -133,12 +188,35 @@ def _bounds_of(model_cls, names, bounds) -> list[tuple[float, float]]:
     return out
 
 
+def _flags(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, names: tuple[str, ...],
+           unmoved: np.ndarray | None = None) -> dict[str, list[str]]:
+    """Per fitted parameter, whether it ends at a bound or was never moved (see FitResult)."""
+    tol = AT_BOUND * (hi - lo)
+    flags: dict[str, list[str]] = {}
+    for i, nm in enumerate(names):
+        f = []
+        if x[i] - lo[i] <= tol[i]:
+            f.append("at_lower_bound")
+        if hi[i] - x[i] <= tol[i]:
+            f.append("at_upper_bound")
+        if unmoved is not None and unmoved[i]:
+            f.append("did_not_move")
+        if f:
+            flags[nm] = f
+    return flags
+
+
 def _fit_state_space(cls, seq, y, obs, params, fixed, bounds) -> FitResult:
-    names = _names(cls, params, tuple(p.name for p in cls.PARAMETERS))
-    base = {p.name: p.check(fixed.get(p.name, p.default), f"{cls.name}.") for p in cls.PARAMETERS}
+    declared = [p.name for p in cls.PARAMETERS]
     for k in fixed:
-        if k not in base:
-            raise ConfigError(f"fixed.{k}: unknown parameter of {cls.name}")
+        if k not in declared:
+            raise ConfigError(f"fix.{k}: unknown parameter of {cls.name} (known: "
+                              f"{', '.join(declared)})")
+    free = tuple(nm for nm in declared if nm not in fixed)
+    if params is None and not free:
+        raise ConfigError(f"fix: every parameter of {cls.name} is fixed; leave one to fit")
+    names = _names(cls, params, free)
+    base = {p.name: p.check(fixed.get(p.name, p.default), f"{cls.name}.") for p in cls.PARAMETERS}
     bnds = _bounds_of(cls, names, bounds)
     lo = np.array([b[0] for b in bnds])
     hi = np.array([b[1] for b in bnds])
@@ -164,25 +242,33 @@ def _fit_state_space(cls, seq, y, obs, params, fixed, bounds) -> FitResult:
     for combo in itertools.islice(itertools.product(levels, repeat=len(names)), 27):
         starts.append(lo + np.array(combo) * (hi - lo))
     best = None
+    unmoved = np.ones(len(names), dtype=bool)
     for x0 in starts:
         r = optimize.least_squares(residuals, x0, bounds=(lo, hi), method="trf", x_scale="jac",
                                    xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+        unmoved &= np.abs(r.x - x0) <= AT_BOUND * (hi - lo)
         if best is None or r.cost < best.cost:
             best = r
     assert best is not None
     theta = best.x
+    flags = _flags(theta, lo, hi, names, unmoved)
     p = dict(base)
     p.update({nm: float(v) for nm, v in zip(names, theta, strict=True)})
-    if cls is TwoStateModel and p["a_fast"] > p["a_slow"]:   # the output is symmetric in the states
+    pairs = ("a_fast", "b_fast", "a_slow", "b_slow")
+    if (cls is TwoStateModel and p["a_fast"] > p["a_slow"]
+            and all(nm in names for nm in pairs)):  # the output is symmetric in the states
         p["a_fast"], p["a_slow"] = p["a_slow"], p["a_fast"]
         p["b_fast"], p["b_slow"] = p["b_slow"], p["b_fast"]
+        swap = {"a_fast": "a_slow", "a_slow": "a_fast", "b_fast": "b_slow", "b_slow": "b_fast"}
+        flags = {swap[nm]: f for nm, f in flags.items()}
     n = obs.size
     rss = float(2.0 * best.cost)
     sigma = float(np.sqrt(max(rss / n, 1e-300)))
     ll = float(-0.5 * n * (np.log(2.0 * np.pi * sigma**2) + 1.0))
     k = len(names) + 1
     return FitResult(cls.name, p, names, ll, sigma, n, 2 * k - 2 * ll, k * np.log(n) - 2 * ll,
-                     {"starts": len(starts), "rss": rss})
+                     {"starts": len(starts), "rss": rss}, tuple(nm for nm in declared if nm in fixed),
+                     flags)
 
 
 def coin_log_likelihood(params: dict[str, Any], seq, y: np.ndarray, obs: np.ndarray, runs: int,
@@ -202,6 +288,9 @@ def coin_log_likelihood(params: dict[str, Any], seq, y: np.ndarray, obs: np.ndar
 def _fit_coin(seq, y, obs, params, fixed, bounds, method, runs, seed, grid_points, maxiter,
               popsize) -> FitResult:
     names = _names(COIN, params, COIN_DEFAULT_FIT)
+    if params is None and any(nm in fixed for nm in names):
+        raise ConfigError(f"fix: {names[0]} is the parameter coin fits by default; name the "
+                          "parameters to fit with params")
     base = COIN(**fixed).params          # validates the fixed values
     bnds = _bounds_of(COIN, names, bounds)
     if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
@@ -238,9 +327,15 @@ def _fit_coin(seq, y, obs, params, fixed, bounds, method, runs, seed, grid_point
     assert theta is not None
     p = dict(base)
     p.update({nm: float(v) for nm, v in zip(names, theta, strict=True)})
+    lo = np.array([b[0] for b in bnds])
+    hi = np.array([b[1] for b in bnds])
+    flags = _flags(np.asarray(theta, dtype=float), lo, hi, names)
+    if len(set(cache.values())) == 1:
+        for nm in names:
+            flags.setdefault(nm, []).append("no_effect")
     n = obs.size
     ll = -float(value)
     k = len(names)
     details.update({"runs": runs, "seed": seed, "evaluations": len(cache)})
     return FitResult("coin", p, names, ll, float(p["sigma_motor_noise"]), n, 2 * k - 2 * ll,
-                     k * np.log(n) - 2 * ll, details)
+                     k * np.log(n) - 2 * ll, details, tuple(nm for nm in fixed if nm in p), flags)

@@ -8,7 +8,6 @@ command line's one error path.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -161,6 +160,7 @@ def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = Non
 
     from motorlearn.experiments.files import atomic_write_text
     from motorlearn.experiments.rundir import RunFolder
+    from motorlearn.outputs import dumps_json
     from motorlearn.paradigms.figures import paradigm_figure
     from motorlearn.paradigms.language import load_paradigm
     from motorlearn.paradigms.models import ModelSettings, UnknownModel, build_model, describe
@@ -185,7 +185,7 @@ def run_paradigm_file(path: str, model_name: str = "lwpr", out: str | None = Non
                            name=model_name, progress=bar.update)
         bar.close()
         summary = summarise_run(run)
-        atomic_write_text(staging / "run.json", json.dumps(
+        atomic_write_text(staging / "run.json", dumps_json(
             {"paradigm": paradigm.to_dict(), "summary": summary, "run": run.to_dict()},
             default=_json))
         atomic_write_text(staging / "summary.md", _markdown(paradigm, model_name, summary))

@@ -17,7 +17,6 @@ Writes into the run folder ``out`` (staged and swapped in complete with its ``ma
 
 from __future__ import annotations
 
-import json
 import os
 import time
 import tomllib
@@ -280,6 +279,7 @@ def _compute_and_write(models: list[str], wanted: list[str], loaded: dict[str, P
                        cfg: ScorecardConfig, n_workers: int, scheduler: str | None, quiet: bool,
                        command: str, outdir: Path) -> dict[str, Any]:
     from motorlearn.experiments.files import atomic_write_text
+    from motorlearn.outputs import dumps_json
     from motorlearn.paradigms.figures import paradigm_figure
 
     phenomena = [ph for ph in PHENOMENA if all(p in loaded for p in PARADIGMS_OF[ph])]
@@ -299,9 +299,9 @@ def _compute_and_write(models: list[str], wanted: list[str], loaded: dict[str, P
                             for r in results}}
     card["run"] = meta
     card["paradigms"] = {p: loaded[p].to_dict() for p in wanted}
-    atomic_write_text(outdir / "scorecard.json", json.dumps(card, indent=1, default=_json))
+    atomic_write_text(outdir / "scorecard.json", dumps_json(card, indent=1, default=_json))
     atomic_write_text(outdir / "scorecard.md", markdown(card, phenomena, meta))
-    atomic_write_text(outdir / "runs.json", json.dumps(
+    atomic_write_text(outdir / "runs.json", dumps_json(
         {m: {p: r.to_dict() for p, r in by.items()} for m, by in runs.items()}, default=_json))
     for p in wanted:
         paradigm_figure(loaded[p], {m: runs[m][p] for m in models}, outdir / f"fig_{p}.png")

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from motorlearn.experiments.files import atomic_savefig, atomic_write_text
+from motorlearn.outputs import dumps_json
 
 __all__ = ["headline_metrics", "make_figures", "summary_markdown", "write_summary"]
 
@@ -119,7 +120,7 @@ def _seeds_text(seeds: list[int]) -> str:
 
 
 def write_summary(out: Path, summary: dict[str, Any], headline: list[str]) -> None:
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    atomic_write_text(out / "summary.json", dumps_json(summary, indent=1) + "\n")
     atomic_write_text(out / "summary.md", summary_markdown(summary, headline))
 
 

@@ -10,7 +10,6 @@ Output folder: ``sweep.json`` (the sweep and its jobs), ``results.parquet`` (one
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ from typing import Any
 from motorlearn.errors import ConfigError, InfeasibleConfig
 from motorlearn.experiments.files import atomic_write_text
 from motorlearn.interrupts import raise_if_interrupted
+from motorlearn.outputs import dumps_json
 from motorlearn.parallel import DEFAULT_RETRIES, TaskError, dask_client, run_batches
 from motorlearn.sweep.jobs import JobOutcome, execute
 from motorlearn.sweep.report import headline_metrics, make_figures, missing_metrics, write_summary
@@ -176,7 +176,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
 
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "sweep.json",
-                          json.dumps(_manifest(spec, jobs, version), indent=1) + "\n")
+                          dumps_json(_manifest(spec, jobs, version), indent=1) + "\n")
         bar = tqdm(total=len(jobs), initial=len(done) + len(refused), desc=f"sweep {spec.job}",
                    unit="job", disable=not progress)
         if refused:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import sys
 import time
@@ -24,6 +23,7 @@ from motorlearn.experiments.compare.report import write_markdown
 from motorlearn.experiments.compare.summary import summarise
 from motorlearn.experiments.files import atomic_write_text
 from motorlearn.experiments.reproduce import versions
+from motorlearn.outputs import dumps_json
 
 __all__ = ["COMPARE_OUTPUTS", "collect_failures", "failures_message", "run_compare",
            "run_from_cli"]
@@ -86,7 +86,7 @@ def run_compare(cfg: CompareConfig, out: str | Path, *, quiet: bool = False) -> 
     meta["n_runs"] = 2 * len(runs)  # each architecture × seed runs both protocols
     meta["figures"] = make_figures(runs, summary, out)
     result = {"meta": meta, "summary": summary, "failures": failures, "runs": runs}
-    atomic_write_text(out / "comparison.json", json.dumps(result, indent=1, default=_json_default))
+    atomic_write_text(out / "comparison.json", dumps_json(result, indent=1, default=_json_default))
     atomic_write_text(out / "comparison.md", write_markdown(summary, cfg, meta, failures))
     return result
 
