@@ -74,4 +74,4 @@ def test_non_regular_targets_are_refused_and_left_alone(model, tmp_path, case, m
     after = os.stat(target)
     assert (after.st_mode, after.st_ino, after.st_rdev) == (before.st_mode, before.st_ino,
                                                             before.st_rdev)
-    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".lwpr-")]
+    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]  # no temporary left

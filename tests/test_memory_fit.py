@@ -116,9 +116,9 @@ def test_motorlearn_fit_reads_a_curve_and_writes_the_fit(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("out", "match"), [
-    ("@folder", "is a folder; name the JSON file"),
-    ("", "--out: '' is not a file name"),
-    ("a\0b", "is not a file name"),
+    ("@folder", "is a directory; motorlearn fit writes a regular file"),
+    ("", "--out: empty path; name the file to write"),
+    ("a\0b", "contains a NUL byte"),
 ])
 def test_motorlearn_fit_refuses_a_bad_out_before_fitting(tmp_path, capsys, out, match):
     data = tmp_path / "curve.csv"

@@ -9,18 +9,25 @@ and exit code for all of them:
 raised                                             exit  printed on stderr
 =================================================  ====  ==========================================
 usage error (argparse), ``ConfigError`` (also      2     one line naming the key or path and the
-``InfeasibleConfig``), ``OutputFolderError``             value; nothing was run or written
+``InfeasibleConfig``), ``OutputPathError`` (also         value; nothing was run or written
+``OutputFolderError``)
 ``PlantDiverged``, ``RunFailed``, ``OSError``      1     one paragraph with the cause; ``--out``
 (a full disk), ``MemoryError``                           is left as it was
 any other exception (a bug)                        1     one paragraph; the traceback with
                                                          ``--debug``
-``KeyboardInterrupt`` (Ctrl-C, SIGINT)             130   one line
+``KeyboardInterrupt`` (Ctrl-C, SIGINT)             130   one line; ``--out`` is left as it was
+``Terminated`` (SIGTERM)                           143   one line; ``--out`` is left as it was
 =================================================  ====  ==========================================
 
-A Ctrl-C is never lost, and never raised inside llvmlite or numba's compiler lock
+Exit 1 also ends a run whose output was written but part of which failed: ``compare`` raises
+``RunFailed`` after writing its folder (``comparison.json`` lists the failed runs), and
+``sweep`` returns 1 when some jobs failed or were refused as infeasible (their rows say why).
+The README's table of exit codes gives the meaning of each code for each subcommand.
+
+A Ctrl-C or SIGTERM is never lost, and never raised inside llvmlite or numba's compiler lock
 (:mod:`motorlearn.interrupts`): one that a finaliser swallowed still stops the run before its
 output folder is swapped in, and any error raised after it is reported as the interrupt
-(exit 130), since the run was stopped by the user.
+(exit 130, or 143 for SIGTERM), since the run was stopped by the user.
 
 ``--debug`` adds the traceback to any of them. A closed or failing standard output or error
 (``>&-``, a closed pipe, ``/dev/full``) never gives a traceback: output that cannot be written

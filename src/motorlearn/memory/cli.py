@@ -204,12 +204,12 @@ def run_fit(args: argparse.Namespace) -> int:
     if args.runs < 1:
         raise ConfigError(f"--runs: expected an integer >= 1, got {args.runs}")
     fixed = _fixed(args.fix)
-    data = read_curve(args.data)
     params = None if args.params is None else [s.strip() for s in args.params.split(",") if s.strip()]
     for nm in params or ():
         if nm in fixed:
             raise ConfigError(f"--fix {nm}: is named in --params too; a parameter is either "
                               "fitted or fixed")
+    data = read_curve(args.data)
     kwargs: dict[str, Any] = {}
     if args.model == "coin":
         kwargs = {"method": args.method, "runs": args.runs, "seed": args.seed}
