@@ -9,18 +9,25 @@ and exit code for all of them:
 raised                                             exit  printed on stderr
 =================================================  ====  ==========================================
 usage error (argparse), ``ConfigError`` (also      2     one line naming the key or path and the
-``InfeasibleConfig``), ``OutputFolderError``             value; nothing was run or written
+``InfeasibleConfig``), ``OutputPathError`` (also         value; nothing was run or written
+``OutputFolderError``)
 ``PlantDiverged``, ``RunFailed``, ``OSError``      1     one paragraph with the cause; ``--out``
 (a full disk), ``MemoryError``                           is left as it was
 any other exception (a bug)                        1     one paragraph; the traceback with
                                                          ``--debug``
-``KeyboardInterrupt`` (Ctrl-C, SIGINT)             130   one line
+``KeyboardInterrupt`` (Ctrl-C, SIGINT)             130   one line; ``--out`` is left as it was
+``Terminated`` (SIGTERM)                           143   one line; ``--out`` is left as it was
 =================================================  ====  ==========================================
 
-A Ctrl-C is never lost, and never raised inside llvmlite or numba's compiler lock
+Exit 1 also ends a run whose output was written but part of which failed: ``compare`` raises
+``RunFailed`` after writing its folder (``comparison.json`` lists the failed runs), and
+``sweep`` returns 1 when some jobs failed or were refused as infeasible (their rows say why).
+The README's table of exit codes gives the meaning of each code for each subcommand.
+
+A Ctrl-C or SIGTERM is never lost, and never raised inside llvmlite or numba's compiler lock
 (:mod:`motorlearn.interrupts`): one that a finaliser swallowed still stops the run before its
 output folder is swapped in, and any error raised after it is reported as the interrupt
-(exit 130), since the run was stopped by the user.
+(exit 130, or 143 for SIGTERM), since the run was stopped by the user.
 
 ``--debug`` adds the traceback to any of them. A closed or failing standard output or error
 (``>&-``, a closed pipe, ``/dev/full``) never gives a traceback: output that cannot be written
@@ -43,11 +50,17 @@ from typing import Any
 from motorlearn.errors import (
     ConfigError,
     MotorlearnError,
-    OutputFolderError,
+    OutputPathError,
     PlantDiverged,
     RunFailed,
 )
-from motorlearn.interrupts import catching_interrupts, interrupted, run_ended
+from motorlearn.interrupts import (
+    Terminated,
+    catching_interrupts,
+    interrupted,
+    interruption,
+    run_ended,
+)
 
 __all__ = ["SUBCOMMANDS", "Subcommand", "UsageError", "build_parser", "classify", "main"]
 
@@ -260,8 +273,10 @@ def classify(exc: BaseException, command: str) -> tuple[int, str]:
     module docstring)."""
     if isinstance(exc, UsageError):
         return 2, _one_line(exc)
-    if isinstance(exc, ConfigError | OutputFolderError):
+    if isinstance(exc, ConfigError | OutputPathError):
         return 2, f"{command}: error: {_one_line(exc)}"
+    if isinstance(exc, Terminated):
+        return 143, f"{command}: terminated (SIGTERM); the output folder was left as it was"
     if isinstance(exc, KeyboardInterrupt):
         return 130, f"{command}: interrupted; the output folder was left as it was"
     if isinstance(exc, SystemExit):
@@ -314,7 +329,7 @@ def _run(argv: list[str], err: Any) -> int:
         # to stop, and what an interrupt breaks on its way out is not a bug to report (one
         # raised inside numba, just after a run took its folder's lock, ended in a KeyError
         # from numba). --debug still shows the traceback of what was raised.
-        code, text = classify(KeyboardInterrupt() if interrupted() else exc, command)
+        code, text = classify(interruption() if interrupted() else exc, command)
         if debug:
             _say(err, "".join(traceback.format_exception(exc)).rstrip())
         elif code == 1 and "--debug" not in text:

@@ -65,7 +65,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run_from_cli(args: Any) -> int:
     """Entry point of ``motorlearn sweep``: 0 when every job succeeded, 1 when some failed or
-    were refused as infeasible (not run), 130 when interrupted (the finished rows are kept).
+    were refused as infeasible (not run), 130 when interrupted (143 on SIGTERM; the finished rows
+    are kept).
     A refused sweep (a bad key or value, or every job infeasible) raises ConfigError (exit 2
     through the command line's error path, nothing run or written)."""
     from motorlearn.sweep.run import run_sweep
@@ -82,10 +83,13 @@ def run_from_cli(args: Any) -> int:
         result = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, progress=not args.quiet,
                            force=bool(getattr(args, "force", False)))
-    except KeyboardInterrupt:
-        print(f"motorlearn sweep: interrupted; the finished jobs are in {args.out}/results.parquet"
+    except KeyboardInterrupt as exc:
+        from motorlearn.interrupts import Terminated
+
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"motorlearn sweep: {what}; the finished jobs are in {args.out}/results.parquet"
               f" (continue with --resume)", file=sys.stderr)
-        return 130
+        return 143 if isinstance(exc, Terminated) else 130
     if not args.quiet:
         print(f"motorlearn sweep: {result.n_jobs} jobs ({result.n_skipped} already done, "
               f"{result.n_run} run): {result.n_ok} ok, {result.n_failed} failed"

@@ -22,7 +22,6 @@ one worker per core and per job.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import sys
@@ -36,6 +35,7 @@ from motorlearn.experiments.feasibility import MAX_RUN_HOURS, format_duration
 from motorlearn.experiments.files import atomic_write_text
 from motorlearn.experiments.rundir import MANIFEST_NAME, FolderLock, check_out_argument
 from motorlearn.interrupts import raise_if_interrupted
+from motorlearn.outputs import dumps_json
 from motorlearn.parallel import (
     DEFAULT_RETRIES,
     TaskError,
@@ -362,7 +362,7 @@ def _run_locked(spec: SweepSpec, out: Path, jobs: list[Job], infeasible: dict[in
 
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "sweep.json",
-                          json.dumps(_manifest(spec, jobs, version), indent=1) + "\n")
+                          dumps_json(_manifest(spec, jobs, version), indent=1) + "\n")
         bar = tqdm(total=len(jobs), initial=len(done) + len(refused), desc=f"sweep {spec.job}",
                    unit="job", disable=not progress)
         if refused:
