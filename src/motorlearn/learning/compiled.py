@@ -1,28 +1,28 @@
-"""The compiled half of the learner contract: a learner's kernels, for the loop's compiled path.
+"""The compiled half of the learner contract: a learner's two C functions, for the loop.
 
 A learner that implements :class:`~motorlearn.learning.interface.InverseModel` may also offer
 ``compiled_learner() -> CompiledLearner | None``. The control loop (``motorlearn.loop``) then
-runs the whole movement in one numba kernel that calls the learner's two kernels once per
-step, exactly where the Python path calls ``feedforward`` and ``learn``; the loop knows
-nothing of the learner's buffers, only this contract.
+runs the whole movement in compiled code and calls the learner's two functions once per step,
+exactly where the Python path calls ``feedforward`` and ``learn``; the loop knows nothing of
+the learner's memory, only this contract.
 
-Kernel signatures (numba functions compiled with an explicit signature, so that the loop
-receives them as first-class function pointers)::
+The contract is C (``motorlearn/learning/contract.h``, version :data:`CONTRACT_VERSION`)::
 
-    feedforward(state, step, out, diag) -> None
-        step  (STEP_SIZE,) float64: Step t in the layout below (physical units);
-        out   (n_out,) float64, out: τ̂_FF(t) [N·m];
-        diag  (k,) float64, out: the per-step diagnostics (k = len(model.diagnostics())).
-    learn(state, step, target) -> int
-        step    (STEP_SIZE,) float64: Step t-1;
-        target  (n_out,) float64: the pseudo-target τ̂_FF(t-1) + τ_FB(t) (eq. 2.5) [N·m];
-        returns LEARN_OK, LEARN_GROW (nothing changed: call ``grow`` and the loop calls
-        ``learn`` again) or any other value (the sample is refused and nothing changed: the
-        loop replays the call through the Python ``learn``, which raises the learner's own
-        error).
+    int feedforward(void *state, const double *step, double *out, double *diag)
+    int learn(void *state, const double *step, const double *target)
 
-``state`` is a tuple of arrays owned by the learner (the same object is passed to both
-kernels); ``grow()`` enlarges the learner's storage and returns the new state tuple.
+``step`` is :data:`STEP_SIZE` doubles in the layout below (physical units); ``out`` τ̂_FF(t)
+[N·m] (n_out values); ``diag`` the per-step diagnostics (k = len(model.diagnostics()));
+``target`` the pseudo-target τ̂_FF(t-1) + τ_FB(t) (eq. 2.5) [N·m]. ``feedforward`` returns
+``OK`` (0); ``learn`` returns ``OK``, ``LEARN_GROW`` (nothing changed: the loop calls
+:attr:`CompiledLearner.grow` and then ``learn`` again with the new handle) or
+``LEARN_REFUSED`` (nothing changed: the loop replays the sample through the Python ``learn``,
+which raises the learner's own error); either returns ``ERROR`` (-1) with a Python exception
+set. They are called without the GIL.
+
+Any compiled code can implement it: Cython (``<size_t>&fn``), C through ctypes, or a numba
+``@cfunc`` (its ``.address``). :func:`motorlearn.learning._contract.call_feedforward` and
+``call_learn`` call a handle's functions directly, as the loop does.
 
 Step layout (``STEP_*`` slices): x (8) = desired hand position, velocity, acceleration and the
 measured force, q (2), q̇ (2), the torque applied over the previous interval (2), dt (1) —
@@ -40,8 +40,11 @@ if TYPE_CHECKING:
     from motorlearn.learning.interface import Step
 
 __all__ = [
+    "CONTRACT_VERSION",
+    "ERROR",
     "LEARN_GROW",
     "LEARN_OK",
+    "LEARN_REFUSED",
     "STEP_DT",
     "STEP_Q",
     "STEP_QD",
@@ -52,8 +55,11 @@ __all__ = [
     "step_row",
 ]
 
+CONTRACT_VERSION = 1
 LEARN_OK = 0
 LEARN_GROW = 1
+LEARN_REFUSED = 2
+ERROR = -1
 
 STEP_X = slice(0, 8)
 STEP_Q = slice(8, 10)
@@ -64,16 +70,18 @@ STEP_SIZE = 15
 
 
 class CompiledLearner(NamedTuple):
-    """A learner's public kernel handle (see the module docstring for the signatures)."""
+    """A learner's handle for the compiled loop (see the module docstring)."""
 
-    feedforward: Any
-    """numba kernel ``feedforward(state, step, out, diag) -> None``."""
-    learn: Any
-    """numba kernel ``learn(state, step, target) -> int``."""
-    state: tuple
-    """The arrays both kernels work on (owned by the learner)."""
-    grow: Callable[[], tuple]
-    """Enlarge the learner's storage; returns the new ``state``."""
+    feedforward: int
+    """Address of ``int feedforward(void *state, const double *step, double *out, double *diag)``."""
+    learn: int
+    """Address of ``int learn(void *state, const double *step, const double *target)``."""
+    state: int
+    """The ``void *`` passed to both (owned by ``owner``)."""
+    owner: Any
+    """Keeps the memory behind ``state`` alive while the handle is in use."""
+    grow: Callable[[], CompiledLearner] | None = None
+    """After ``LEARN_GROW``: enlarge the learner's storage and return the new handle."""
 
 
 def step_row(step: Step, out: np.ndarray) -> np.ndarray:
