@@ -14,19 +14,34 @@ Conventions (all SI units):
 * F is the force the HAND EXERTS ON THE ENVIRONMENT [N]; the arm feels −F, hence "− JᵀF".
   (MotorNet adds Jᵀ·load with load the force applied *to* the hand: load = −F.)
 
-Numerical kernels are numba functions over float64 arrays; the arm's parameters are packed in
-a (10,) array in the order of :data:`ARM_PARAM_LAYOUT` (see :meth:`TwoLinkArm.params_array`).
+The numerical kernels are C functions (``motorlearn/arm/_kernels.pyx``; other compiled code
+cimports them from ``_kernels.pxd``) over the arm's parameters packed in a (10,) float64 array
+in the order of :data:`ARM_PARAM_LAYOUT` (see :meth:`TwoLinkArm.params_array`).
 """
 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit, types
+
+from motorlearn.arm._kernels import (
+    coriolis_batch,
+    fk_batch,
+    ik_batch,
+    inertia_batch,
+    jacobian_batch,
+    jacobian_dot_batch,
+    joint_trajectory_kernel,
+)
+from motorlearn.arm._kernels import py_arm_coriolis as arm_coriolis
+from motorlearn.arm._kernels import py_arm_fk as arm_fk
+from motorlearn.arm._kernels import py_arm_inertia as arm_inertia
+from motorlearn.arm._kernels import py_arm_jacobian as arm_jacobian
+from motorlearn.arm._kernels import py_arm_jacobian_dot as arm_jacobian_dot
+from motorlearn.arm._kernels import py_arm_terms as arm_terms
 
 ARM_PARAM_LAYOUT: tuple[str, ...] = (
     "l1",
@@ -43,229 +58,27 @@ ARM_PARAM_LAYOUT: tuple[str, ...] = (
 """Order of the entries of the (10,) float64 parameter array the kernels take."""
 
 
-# ----------------------------------------------------------------------------------------------
-# Scalar kernels (shared with the plant integrator in motorlearn.simulation.plant)
-# ----------------------------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def arm_fk(par, q1, q2):
-    """Hand position (x, y) [m] at joint angles q1, q2 [rad]."""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c12 = math.cos(q1 + q2)
-    s12 = math.sin(q1 + q2)
-    return par[8] + par[0] * c1 + par[1] * c12, par[9] + par[0] * s1 + par[1] * s12
+arm_terms_entry = arm_terms
+"""Every term of eq. 2.1 at one state (:func:`arm_terms`); compiled code cimports the C
+function ``arm_terms`` from ``motorlearn.arm._kernels`` instead."""
 
 
-@njit(cache=True, inline="always")
-def arm_jacobian(par, q1, q2):
-    """Entries (J11, J12, J21, J22) of the hand Jacobian ∂p/∂θ [m/rad]."""
-    l1 = par[0]
-    l2 = par[1]
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c12 = math.cos(q1 + q2)
-    s12 = math.sin(q1 + q2)
-    return -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
-
-
-@njit(cache=True, inline="always")
-def arm_jacobian_dot(par, q1, q2, qd1, qd2):
-    """Entries of dJ/dt [m/(rad·s)] at joint angles q [rad] and velocities qd [rad/s]."""
-    l1 = par[0]
-    l2 = par[1]
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c12 = math.cos(q1 + q2)
-    s12 = math.sin(q1 + q2)
-    w12 = qd1 + qd2
-    return (
-        -l1 * c1 * qd1 - l2 * c12 * w12,
-        -l2 * c12 * w12,
-        -l1 * s1 * qd1 - l2 * s12 * w12,
-        -l2 * s12 * w12,
-    )
-
-
-@njit(cache=True, inline="always")
-def arm_inertia(par, q2):
-    """Entries (I11, I12, I22) of the symmetric inertia matrix I(θ) [kg·m²] (eq. 2.1)."""
-    l1 = par[0]
-    lc1 = par[2]
-    lc2 = par[3]
-    m1 = par[4]
-    m2 = par[5]
-    a1 = par[6] + par[7] + m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2)
-    a2 = m2 * l1 * lc2
-    a3 = par[7] + m2 * lc2 * lc2
-    c2 = math.cos(q2)
-    return a1 + 2.0 * a2 * c2, a3 + a2 * c2, a3
-
-
-@njit(cache=True, inline="always")
-def arm_coriolis(par, q2, qd1, qd2):
-    """Entries (C11, C12, C21, C22) of C(θ, θ̇) [kg·m²/s] with C θ̇ the Coriolis/centripetal
-    torque (eq. 2.1); this C makes İ − 2C skew-symmetric."""
-    h = par[5] * par[0] * par[3] * math.sin(q2)
-    return -h * qd2, -h * (qd1 + qd2), h * qd1, 0.0
-
-
-# ----------------------------------------------------------------------------------------------
-# Batch kernels over (N, 2) arrays
-# ----------------------------------------------------------------------------------------------
-@njit(cache=True)
-def fk_batch(par, q):
-    out = np.empty((q.shape[0], 2))
-    for i in range(q.shape[0]):
-        out[i, 0], out[i, 1] = arm_fk(par, q[i, 0], q[i, 1])
-    return out
-
-
-@njit(cache=True)
-def jacobian_batch(par, q):
-    out = np.empty((q.shape[0], 2, 2))
-    for i in range(q.shape[0]):
-        out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = arm_jacobian(par, q[i, 0], q[i, 1])
-    return out
-
-
-@njit(cache=True)
-def jacobian_dot_batch(par, q, qd):
-    out = np.empty((q.shape[0], 2, 2))
-    for i in range(q.shape[0]):
-        j = arm_jacobian_dot(par, q[i, 0], q[i, 1], qd[i, 0], qd[i, 1])
-        out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = j
-    return out
-
-
-@njit(cache=True)
-def inertia_batch(par, q):
-    out = np.empty((q.shape[0], 2, 2))
-    for i in range(q.shape[0]):
-        m11, m12, m22 = arm_inertia(par, q[i, 1])
-        out[i, 0, 0] = m11
-        out[i, 0, 1] = m12
-        out[i, 1, 0] = m12
-        out[i, 1, 1] = m22
-    return out
-
-
-@njit(cache=True)
-def coriolis_batch(par, q, qd):
-    out = np.empty((q.shape[0], 2, 2))
-    for i in range(q.shape[0]):
-        c = arm_coriolis(par, q[i, 1], qd[i, 0], qd[i, 1])
-        out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = c
-    return out
-
-
-@njit(cache=True)
-def ik_batch(par, p, elbow_sign):
-    """Analytical inverse kinematics; rows that are unreachable are NaN."""
-    l1 = par[0]
-    l2 = par[1]
-    out = np.empty((p.shape[0], 2))
-    for i in range(p.shape[0]):
-        dx = p[i, 0] - par[8]
-        dy = p[i, 1] - par[9]
-        c2 = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if c2 > 1.0 + 1e-12 or c2 < -1.0 - 1e-12 or not (c2 == c2):
-            out[i, 0] = np.nan
-            out[i, 1] = np.nan
-            continue
-        c2 = min(1.0, max(-1.0, c2))
-        q2 = elbow_sign * math.acos(c2)
-        q1 = math.atan2(dy, dx) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
-        if q1 > math.pi:
-            q1 -= 2.0 * math.pi
-        elif q1 <= -math.pi:
-            q1 += 2.0 * math.pi
-        out[i, 0] = q1
-        out[i, 1] = q2
-    return out
-
-
-@njit(cache=True)
-def joint_trajectory_kernel(par, p, v, a, elbow_sign, q, qd, qdd):
-    """Desired joint trajectory from a Cartesian one: q = IK(p), qd = J⁻¹v,
-    qdd = J⁻¹(a − J̇ qd). Writes q, qd, qdd (N, 2); returns the index of the first
-    unreachable row (or −1) and the minimum |sin θ₂| met (distance from the singularity)."""
-    qq = ik_batch(par, p, elbow_sign)
-    min_s2 = np.inf
-    for i in range(p.shape[0]):
-        if qq[i, 0] != qq[i, 0]:
-            return i, min_s2
-        q1 = qq[i, 0]
-        q2 = qq[i, 1]
-        s2 = abs(math.sin(q2))
-        if s2 < min_s2:
-            min_s2 = s2
-        j11, j12, j21, j22 = arm_jacobian(par, q1, q2)
-        det = j11 * j22 - j12 * j21
-        w1 = (j22 * v[i, 0] - j12 * v[i, 1]) / det
-        w2 = (-j21 * v[i, 0] + j11 * v[i, 1]) / det
-        d11, d12, d21, d22 = arm_jacobian_dot(par, q1, q2, w1, w2)
-        r1 = a[i, 0] - d11 * w1 - d12 * w2
-        r2 = a[i, 1] - d21 * w1 - d22 * w2
-        q[i, 0] = q1
-        q[i, 1] = q2
-        qd[i, 0] = w1
-        qd[i, 1] = w2
-        qdd[i, 0] = (j22 * r1 - j12 * r2) / det
-        qdd[i, 1] = (-j21 * r1 + j11 * r2) / det
-    return -1, min_s2
-
-
-# ----------------------------------------------------------------------------------------------
-# Entry points for other files' kernels (first-class functions)
-# ----------------------------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def arm_terms(par, q1, q2, qd1, qd2):
-    """Every term of eq. 2.1 at one state: (p_x, p_y, J11, J12, J21, J22, J̇11, J̇12, J̇21, J̇22,
-    I11, I12, I22, C11, C12, C21, C22), as :func:`arm_fk`, :func:`arm_jacobian`,
-    :func:`arm_jacobian_dot`, :func:`arm_inertia` and :func:`arm_coriolis` return them."""
-    px, py = arm_fk(par, q1, q2)
-    j11, j12, j21, j22 = arm_jacobian(par, q1, q2)
-    d11, d12, d21, d22 = arm_jacobian_dot(par, q1, q2, qd1, qd2)
-    i11, i12, i22 = arm_inertia(par, q2)
-    c11, c12, c21, c22 = arm_coriolis(par, q2, qd1, qd2)
-    return (px, py, j11, j12, j21, j22, d11, d12, d21, d22, i11, i12, i22,
-            c11, c12, c21, c22)  # fmt: skip
-
-
-_f8 = types.float64
-ARM_TERMS_SIGNATURE = types.UniTuple(_f8, 17)(types.float64[::1], _f8, _f8, _f8, _f8)
-IK_SIGNATURE = types.float64[:, ::1](types.float64[::1], types.float64[:, ::1], _f8)
-
-
-@njit(ARM_TERMS_SIGNATURE, cache=True)
-def arm_terms_entry(par, q1, q2, qd1, qd2):
-    """:func:`arm_terms` with an explicit signature ((10,) C-contiguous float64 parameters,
-    float64 angles [rad] and velocities [rad/s]): the entry point other files' kernels call,
-    as a first-class function. numba caches a kernel together with copies of the kernels it
-    calls directly, keyed on its own file only; called through this pointer, the arm's
-    arithmetic stays in this file's cache, which numba invalidates when this file changes
-    (see :mod:`motorlearn.loop.kernel`). One call computes every term once (the trigonometric
-    functions of θ₁ and θ₁ + θ₂ are shared)."""
-    return arm_terms(par, q1, q2, qd1, qd2)
-
-
-@njit(IK_SIGNATURE, cache=True)
-def ik_entry(par, p, elbow_sign):
-    """:func:`ik_batch` with an explicit signature (see :func:`arm_terms_entry`); the elbow
-    sign ±1 is a float64 (the product with it rounds as with an integer)."""
+def ik_entry(par: np.ndarray, p: np.ndarray, elbow_sign: float) -> np.ndarray:
+    """:func:`ik_batch`: inverse kinematics (N, 2) [rad] of p (N, 2) [m], NaN rows unreachable."""
     return ik_batch(par, p, elbow_sign)
 
 
-ARM_KERNELS = ((arm_terms_entry,), (ik_entry,))
-"""The arm's entry points, passed to other files' kernels as first-class functions (1-tuples:
-numba types a 1-tuple of an explicitly typed function as a first-class function):
-``arm_kernels[0][0]`` is :func:`arm_terms_entry`, ``arm_kernels[1][0]`` :func:`ik_entry`."""
+_NUMBA_ENTRIES = ("ARM_KERNELS", "ARM_KERNELS_TYPE")
 
-warnings.filterwarnings("ignore", message="First-class function type", module="numba")
-ARM_KERNELS_TYPE = types.Tuple((types.UniTuple(types.FunctionType(ARM_TERMS_SIGNATURE), 1),
-                                types.UniTuple(types.FunctionType(IK_SIGNATURE), 1)))  # fmt: skip
-"""numba's type of :data:`ARM_KERNELS` (``numba.typeof(ARM_KERNELS)``), for explicit
-signatures that take it."""
+
+def __getattr__(name: str) -> Any:
+    """The arm's numba first-class entry points, for the kernels still written in numba
+    (``motorlearn.arm._numba_entries``)."""
+    if name in _NUMBA_ENTRIES:
+        from motorlearn.arm import _numba_entries
+
+        return getattr(_numba_entries, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -562,5 +375,5 @@ class TwoLinkArm:
         return q, qd, qdd
 
 
-__all__ = ["ARM_KERNELS", "ARM_KERNELS_TYPE", "ARM_PARAM_LAYOUT", "ArmParameters", "TwoLinkArm",
-           "arm_terms_entry", "ik_entry"]
+__all__ = ["ARM_PARAM_LAYOUT", "ArmParameters", "TwoLinkArm", "arm_terms", "arm_terms_entry",
+           "ik_batch", "ik_entry", "joint_trajectory_kernel"]
