@@ -15,7 +15,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit, types
+
+from motorlearn.control._pd import py_pd_torque as pd_torque
 
 GAIN_PRESETS: dict[str, dict[str, Any]] = {
     "printed_eq_3_7": {
@@ -38,27 +39,6 @@ GAIN_PRESETS: dict[str, dict[str, Any]] = {
     },
 }
 """Named (K_p [N·m/rad], K_d [N·m·s/rad]) pairs with their source."""
-
-
-@njit(cache=True)
-def pd_torque(Kp, Kd, q_d, qd_d, q, qd, out):
-    """Write τ_FB = K_p (q_d − q) + K_d (qd_d − qd) (eq. 3.6) [N·m] into ``out`` (2,)."""
-    e0 = q_d[0] - q[0]
-    e1 = q_d[1] - q[1]
-    f0 = qd_d[0] - qd[0]
-    f1 = qd_d[1] - qd[1]
-    out[0] = Kp[0, 0] * e0 + Kp[0, 1] * e1 + Kd[0, 0] * f0 + Kd[0, 1] * f1
-    out[1] = Kp[1, 0] * e0 + Kp[1, 1] * e1 + Kd[1, 0] * f0 + Kd[1, 1] * f1
-
-
-@njit(types.none(types.float64[:, ::1], types.float64[:, ::1], types.float64[::1],
-                 types.float64[::1], types.float64[::1], types.float64[::1], types.float64[::1]),
-      cache=True)  # fmt: skip
-def pd_torque_entry(Kp, Kd, q_d, qd_d, q, qd, out):
-    """:func:`pd_torque` with an explicit signature (writable C-contiguous float64 arrays),
-    the entry point other files' kernels call as a first-class function (see
-    :func:`motorlearn.simulation.plant.plant_step_entry`)."""
-    pd_torque(Kp, Kd, q_d, qd_d, q, qd, out)
 
 
 class PositiveDefiniteGain:
@@ -134,7 +114,7 @@ class JointPD:
         """τ_FB [N·m] (2,) from desired/actual joint angles [rad] and velocities [rad/s]."""
         args = []
         for label, v in (("q_d", q_d), ("qd_d", qd_d), ("q", q), ("qd", qd)):
-            a = np.asarray(v, dtype=np.float64)
+            a = np.ascontiguousarray(v, dtype=np.float64)
             if a.shape != (2,):
                 raise ValueError(f"{label} must have shape (2,), got {a.shape}")
             args.append(a)
@@ -161,4 +141,4 @@ class JointPD:
         return f"JointPD(Kp={self.Kp.tolist()}, Kd={self.Kd.tolist()})"
 
 
-__all__ = ["GAIN_CONSTRAINT", "GAIN_PRESETS", "JointPD", "pd_torque", "pd_torque_entry"]
+__all__ = ["GAIN_CONSTRAINT", "GAIN_PRESETS", "JointPD", "pd_torque"]

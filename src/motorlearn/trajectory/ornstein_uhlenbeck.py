@@ -33,8 +33,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from motorlearn.trajectory._ou import ou_recursion, tethered_segment
 from motorlearn.trajectory.base import DesiredTrajectory, _n_samples
 
 
@@ -48,14 +48,6 @@ def _positive(name: str, value: Any, allow_zero: bool = False) -> float:
             f"{name} must be finite and {'>=' if allow_zero else '>'} 0, got {value!r}"
         )
     return v
-
-
-@njit(cache=True)
-def ou_recursion(x, phi, s, mu, noise):
-    """x[k+1] = mu + phi (x[k] − mu) + s noise[k] in place, x (n, d), noise (n−1, d)."""
-    for k in range(x.shape[0] - 1):
-        for j in range(x.shape[1]):
-            x[k + 1, j] = mu + phi * (x[k, j] - mu) + s * noise[k, j]
 
 
 class OrnsteinUhlenbeck:
@@ -145,41 +137,6 @@ class OrnsteinUhlenbeck:
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable configuration."""
         return {"type": "OrnsteinUhlenbeck", "rho": self.rho, "sigma": self.sigma, "mu": self.mu}
-
-
-@njit(cache=True)
-def tethered_segment(state, n, dt, phi, s, mu, kp, kv, cx, cy, noise, pos, vel, acc):
-    """Extend a tethered OU trajectory by n samples from ``state`` = [a_OU,x, a_OU,y, v_x, v_y,
-    p_x, p_y] (the last accepted sample). Writes pos, vel, acc (n, 2) and the new state into
-    ``state``. noise (n, 2) standard normals."""
-    ax_ou = state[0]
-    ay_ou = state[1]
-    vx = state[2]
-    vy = state[3]
-    px = state[4]
-    py = state[5]
-    for k in range(n):
-        # acceleration of the previous sample (ZOH over the step), then advance
-        a_x = ax_ou - kp * (px - cx) - kv * vx
-        a_y = ay_ou - kp * (py - cy) - kv * vy
-        px = px + vx * dt + 0.5 * a_x * dt * dt
-        py = py + vy * dt + 0.5 * a_y * dt * dt
-        vx = vx + a_x * dt
-        vy = vy + a_y * dt
-        ax_ou = mu + phi * (ax_ou - mu) + s * noise[k, 0]
-        ay_ou = mu + phi * (ay_ou - mu) + s * noise[k, 1]
-        pos[k, 0] = px
-        pos[k, 1] = py
-        vel[k, 0] = vx
-        vel[k, 1] = vy
-        acc[k, 0] = ax_ou - kp * (px - cx) - kv * vx
-        acc[k, 1] = ay_ou - kp * (py - cy) - kv * vy
-    state[0] = ax_ou
-    state[1] = ay_ou
-    state[2] = vx
-    state[3] = vy
-    state[4] = px
-    state[5] = py
 
 
 def ou_trajectory(
