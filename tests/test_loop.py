@@ -235,36 +235,44 @@ def test_pd_alone_is_the_python_loop_of_plant_steps(setup):
         b.step(t)
 
 
-def test_loop_call_types_are_numbas_and_their_table_stays_bounded(setup, monkeypatch):
-    """The compiled loop is called through its compiled version for numba's own types of the
-    arguments (memoised for the tuples of functions): the memoised types equal numba.typeof's,
-    the compiled version is found once compiled, and repeated movements add nothing to the
-    table."""
-    from numba import typeof
+class _Raises(Recorder):
+    """Raises from ``feedforward`` or ``learn`` at a given call."""
 
-    import motorlearn.loop.run as run_mod
+    def __init__(self, where: str, at: int) -> None:
+        super().__init__()
+        self.where, self.at, self.n = where, at, 0
 
+    def _count(self, where: str) -> None:
+        if where == self.where:
+            self.n += 1
+            if self.n == self.at:
+                raise ZeroDivisionError(f"the model's {where} failed at call {self.n}")
+
+    def feedforward(self, step: Step) -> np.ndarray:
+        self._count("feedforward")
+        return super().feedforward(step)
+
+    def learn(self, step: Step, target: np.ndarray) -> None:
+        self._count("learn")
+        super().learn(step, target)
+
+
+@pytest.mark.parametrize("where", ["feedforward", "learn"])
+def test_an_exception_of_a_python_learner_is_raised_by_run_movement(setup, where):
+    """The compiled loop calls a Python learner through the trampolines: the model's own
+    exception reaches the caller, the movement stops at that step and the plant is left at
+    the movement's start."""
     arm, tr, pd = setup
-    plant = Plant(arm, MassSpringDamper(1.0, 0.0, 0.0), dt=0.001)
-    model = _lwpr_model()
-    seen = []
-    real = run_mod._call_loop
-
-    def spy(body, args):
-        mine = tuple(run_mod._arg_type(a) for a in args)
-        seen.append((mine == tuple(typeof(a) for a in args), mine in body.overloads))
-        return real(body, args)
-
-    monkeypatch.setattr(run_mod, "_call_loop", spy)
-    model.start_session(run_movement(plant, tr, pd, None).x)
-    run_movement(plant, tr, pd, model, learn=True)
-    size = len(run_mod._FN_TYPES)
-    for learn in (True, False, True):
-        run_movement(plant, tr, pd, model, learn=learn)
-    run_movement(plant, tr, pd, None)
-    assert all(same for same, _ in seen)
-    assert all(found for _, found in seen[2:])
-    assert len(run_mod._FN_TYPES) == size
+    plant = Plant(arm, CurlField(20.0))
+    plant.reset(arm.inverse_kinematics(tr.position[0]) + 0.01)
+    before = plant.state
+    model = _Raises(where, 30)
+    with pytest.raises(ZeroDivisionError, match=f"{where} failed at call 30"):
+        run_movement(plant, tr, pd, model, learn=True, reset=False)
+    np.testing.assert_array_equal(plant.state, before)
+    assert model.n == 30
+    n_ff = sum(c[0] == "ff" for c in model.calls)
+    assert n_ff == (29 if where == "feedforward" else 30)
 
 
 def test_joint_trajectory_memo_is_per_arm_geometry(setup):

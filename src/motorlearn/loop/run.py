@@ -17,32 +17,30 @@ end of the trajectory). :class:`MovementRecord` holds
 every signal; ``a`` is the mean hand acceleration over [t, t + dt), i.e. what τ(t) produced,
 which is what tracking of a_d(t) is measured on.
 
-Steps 1-5 are written once (:func:`motorlearn.loop.kernel.movement_steps`). When the model
-offers its kernels (``model.compiled_learner()``, a
-:class:`~motorlearn.learning.compiled.CompiledLearner`: LWPR, MOSAIC, HMM-MOSAIC, the global
-network and the trial-level adapter do), and for PD alone,
-the movement runs compiled; otherwise the same function runs as Python and calls the model's
-``feedforward`` / ``learn`` once per step. Both paths give bit-identical records, and both stop
-with :class:`~motorlearn.errors.PlantDiverged` at the first step whose torque or resulting
-plant state is not finite (the plant is then left where the movement started).
+Steps 1-5 are written once, compiled (:func:`motorlearn.loop.kernel.movement_steps`), and
+call the learner through the C contract (:mod:`motorlearn.learning.compiled`). When the model
+offers its compiled functions (``model.compiled_learner()``, a
+:class:`~motorlearn.learning.compiled.CompiledLearner` of addresses), the movement runs
+without the GIL; otherwise the same loop calls two trampolines that take the GIL and call the
+model's ``feedforward`` / ``learn`` once per step (an exception the model raises stops the
+movement and is raised again here). PD alone runs the same loop without a learner. Every path
+gives bit-identical records, and stops with :class:`~motorlearn.errors.PlantDiverged` at the
+first step whose torque or resulting plant state is not finite (the plant is then left where
+the movement started).
 """
 
 from __future__ import annotations
 
 import threading
-import warnings
 import weakref
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numba import typeof
-from numba.core import types as nbtypes
 
 from motorlearn.environment.base import Environment
 from motorlearn.errors import PlantDiverged
 from motorlearn.learning.compiled import (
-    LEARN_OK,
     STEP_DT,
     STEP_Q,
     STEP_QD,
@@ -50,6 +48,7 @@ from motorlearn.learning.compiled import (
     STEP_TAU_PREV,
     STEP_X,
 )
+from motorlearn.learning.compiled import CompiledLearner
 from motorlearn.learning.fel import FeedbackErrorLearning
 from motorlearn.learning.interface import InverseModel, Step
 from motorlearn.loop import kernel as _k
@@ -57,12 +56,6 @@ from motorlearn.loop.record import MovementRecord, desired_record
 from motorlearn.trajectory.base import DesiredTrajectory
 
 __all__ = ["MovementRecord", "run_movement"]
-
-# numba flags its first-class function type (how the learner's kernels reach the loop)
-# experimental whenever it types a call; said once here rather than per movement, because
-# warnings.catch_warnings() is not thread-safe and movements run on several threads
-warnings.filterwarnings("ignore", message="First-class function type", module="numba")
-
 
 # The joint trajectory of a DesiredTrajectory (its arrays are read-only, so it cannot change)
 # per arm geometry, kept while the trajectory lives: the protocols run each trajectory many
@@ -89,58 +82,6 @@ def _joint_trajectory(arm: Any, trajectory: Any, p_d: np.ndarray, v_d: np.ndarra
         with _JOINT_LOCK:
             _JOINT.setdefault(trajectory, {})[key] = hit
     return hit
-
-
-# numba's types of the loop's arguments that are tuples of functions (the learner's kernels,
-# the plant's, the function entries of a learner's state), keyed by the identities of the
-# functions they hold: typing them is most of the ~1 ms numba's dispatcher spends per call.
-# The functions are kept in the table, so an id in a key is not reused while it is there.
-_FN_TYPES: dict[tuple, tuple[list, Any]] = {}
-
-
-def _fn_key(x: Any, keep: list) -> Any:
-    """A key of a tuple holding no array (nested tuples and functions) by the identities of
-    its leaves, which are appended to ``keep``; None if it holds an array."""
-    if type(x) is tuple:
-        parts = []
-        for e in x:
-            k = _fn_key(e, keep)
-            if k is None:
-                return None
-            parts.append(k)
-        return tuple(parts)
-    if isinstance(x, np.ndarray):
-        return None
-    keep.append(x)
-    return id(x)
-
-
-def _arg_type(x: Any) -> Any:
-    """numba's type of one argument of the loop kernel (``numba.typeof``, memoised for
-    tuples of functions)."""
-    if type(x) is not tuple:
-        return typeof(x)
-    keep: list = []
-    key = _fn_key(x, keep)
-    if key is None:  # (a learner's state: arrays and tuples of functions)
-        return nbtypes.BaseTuple.from_types([_arg_type(e) for e in x])
-    hit = _FN_TYPES.get(key)
-    if hit is None:
-        hit = _FN_TYPES[key] = (keep, typeof(x))
-    return hit[1]
-
-
-def _call_loop(body: Any, args: tuple) -> tuple[int, int]:
-    """``body(*args)`` for the compiled loop without numba's per-call typing of the function
-    tuples: the compiled version for these argument types is called directly (compiled or
-    loaded on first use by the dispatcher itself)."""
-    overloads = getattr(body, "overloads", None)
-    if overloads is None:  # (NUMBA_DISABLE_JIT=1: a Python function)
-        return body(*args)
-    cres = overloads.get(tuple(_arg_type(a) for a in args))
-    if cres is None:  # (not compiled yet, or typed otherwise by numba: its dispatcher)
-        return body(*args)
-    return cres.entry_point(*args)
 
 
 def _schedule(environment_schedule: Sequence[tuple[float, Any]] | None, t: np.ndarray):
@@ -220,8 +161,8 @@ def run_movement(
         Sensory delay [s] of the force input: the model sees the (filtered) force measured
         round(delay/dt) steps earlier (the first measurement before that). 0 by default.
     compiled_ok:
-        Let a model that offers ``compiled_learner()`` run compiled (bit-identical); False
-        forces the Python path (the tests compare the two).
+        Let a model that offers ``compiled_learner()`` run through its compiled functions
+        (bit-identical); False calls its Python methods (the tests compare the two).
 
     Raises
     ------
@@ -279,28 +220,23 @@ def run_movement(
         else:
             fel.learn = bool(learn)
         fel.start_movement()
-    compiled = None
-    if model is None:
-        compiled = _k.NULL_LEARNER
-    elif compiled_ok and hasattr(model, "compiled_learner"):
-        compiled = model.compiled_learner()
-    if compiled is not None:
-        body = _k.movement_steps
-        kernels = ((compiled.feedforward,), (compiled.learn,))
-        lstate = compiled.state
-    else:
-        body = getattr(_k.movement_steps, "py_func", _k.movement_steps)
-        adapter = _PythonLearner(model)  # type: ignore[arg-type]
-        kernels = ((adapter.feedforward,), (adapter.learn,))
-        lstate = ()
+    handle = _k.NULL_LEARNER
+    python_learner = None
+    if model is not None:
+        compiled = model.compiled_learner() if compiled_ok and hasattr(model, "compiled_learner") else None
+        if compiled is not None and _addresses(compiled):
+            handle = compiled
+        else:
+            handle = _k.python_learner_handle(model, k)
+            python_learner = handle.owner
 
     state = np.ascontiguousarray(plant.state, dtype=float)
     meas = np.concatenate([plant.hand_position, plant.hand_velocity,
                            plant.hand_acceleration, plant.interaction_force])
     tau_hold = np.ascontiguousarray(plant.torque, dtype=float)
-    Kp = np.array(controller.Kp, dtype=float)  # writable C-contiguous copies for the kernels
-    Kd = np.array(controller.Kd, dtype=float)
-    arm_params = np.array(plant.arm_params, dtype=float)
+    Kp = np.ascontiguousarray(controller.Kp, dtype=float)
+    Kd = np.ascontiguousarray(controller.Kd, dtype=float)
+    arm_params = np.ascontiguousarray(plant.arm_params, dtype=float)
     period = int(fel.update_period) if fel is not None else 1
     f_filt = np.zeros((n, 2))
     steps = np.zeros((2, STEP_SIZE))
@@ -311,19 +247,27 @@ def run_movement(
     diag = np.zeros(k)
     n_updates = np.zeros(1, dtype=np.int64)
     i = 0
-    call = _call_loop if compiled is not None else (lambda f, a: f(*a))
     while True:
-        i, code = call(body, (
-            i, *kernels, lstate, _k.PLANT_KERNELS, model is not None, bool(learn), period, alpha, n_delay,
+        i, code = _k.movement_steps(
+            i, handle, model is not None, bool(learn), period, alpha, n_delay,
             state, meas, tau_hold, arm_params, env_M, env_B, env_K, env_rest, env_at,
             int(plant.method_id), int(plant.substeps), dt, Kp, Kd, q_d, qd_d, rec.x, f_filt,
             steps, prev_ff, tau_prev, target, ff, diag, n_updates, rec.q, rec.qd, rec.p,
             rec.v, rec.a, rec.F, rec.tau_ff, rec.tau_fb, rec.diagnostics,
-        ))
+            release_gil=python_learner is None,
+        )
         if code == _k.GROW:
-            lstate = compiled.grow()  # type: ignore[union-attr]
+            handle = handle.grow()  # type: ignore[misc]
+            if not _addresses(handle):
+                raise TypeError(f"the learner's grow() returned {handle!r}, not a CompiledLearner "
+                                "with integer addresses")
             continue
         break
+    if code == _k.LEARNER_ERROR:
+        if python_learner is not None and python_learner.error is not None:
+            err, python_learner.error = python_learner.error, None
+            raise err
+        raise RuntimeError(f"the learner's compiled feedforward or learn failed at step {i}")
     if fel is not None:
         fel.n_updates += int(n_updates[0])
     if code == _k.REFUSED:
@@ -345,32 +289,18 @@ def run_movement(
     return rec
 
 
+def _addresses(handle: Any) -> bool:
+    """Whether ``handle`` is a CompiledLearner whose functions and state are addresses (ints);
+    a learner offering anything else runs through its Python methods."""
+    return (isinstance(handle, CompiledLearner)
+            and all(isinstance(a, int) and not isinstance(a, bool)
+                    for a in (handle.feedforward, handle.learn, handle.state)))
+
+
 def _step_from_row(row: np.ndarray) -> Step:
     """A :class:`Step` (copies) from a row in the compiled layout."""
     return Step(x=row[STEP_X].copy(), q=row[STEP_Q].copy(), qd=row[STEP_QD].copy(),
                 tau_prev=row[STEP_TAU_PREV].copy(), dt=float(row[STEP_DT]))
-
-
-class _PythonLearner:
-    """The loop's two kernel calls, served by a learner's Python methods.
-
-    ``feedforward`` builds the :class:`Step` the model sees; ``learn`` passes the model that
-    same Step object back (the previous step's), as :class:`FeedbackErrorLearning` does."""
-
-    def __init__(self, model: InverseModel) -> None:
-        self.model = model
-        self.last: Step | None = None
-
-    def feedforward(self, state: tuple, row: np.ndarray, out: np.ndarray, diag: np.ndarray) -> None:
-        step = _step_from_row(row)
-        self.last = step
-        out[:] = np.asarray(self.model.feedforward(step), dtype=float)
-        if diag.shape[0]:
-            diag[:] = self.model.diagnostics()
-
-    def learn(self, state: tuple, row: np.ndarray, target: np.ndarray) -> int:
-        self.model.learn(self.last, target.copy())  # type: ignore[arg-type]
-        return LEARN_OK
 
 
 def _env_per_step(switch_idx: np.ndarray, n: int) -> np.ndarray:
