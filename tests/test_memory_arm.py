@@ -165,8 +165,10 @@ def test_cues_reach_coin_through_set_cue_and_begin_trial():
 
 
 def test_the_compiled_kernels_compute_what_the_python_methods_do():
+    """The learner's two contract functions, called through their addresses as the loop
+    calls them, compute what its Python methods do, on the same accumulators."""
+    from motorlearn.learning._contract import call_feedforward, call_learn
     from motorlearn.learning.interface import Step
-    from motorlearn.memory.arm import compiled_feedforward, compiled_learn
 
     m = SingleStateModel(a=1.0, b=0.0)
     learner = TrialLevelLearner(m, ARM, CurlField(B_c=40.0))
@@ -178,15 +180,15 @@ def test_the_compiled_kernels_compute_what_the_python_methods_do():
                                       dt=DT)) for i in range(len(rec))]
     acc_py = learner._acc.copy()
     learner.start_movement()
-    state = learner.kernel_state()
+    handle = learner.compiled_learner()
     out, diag = np.empty(2), np.empty(1)
     for i in range(len(rec)):
         row = np.concatenate([rec.x[i], rec.q[i], rec.qd[i], np.zeros(2), [DT]])
-        compiled_feedforward(state, row, out, diag)
-        np.testing.assert_allclose(out, ff_py[i], rtol=1e-13, atol=1e-15)
+        assert call_feedforward(handle, row, out, diag) == 0
+        np.testing.assert_array_equal(out, ff_py[i])
         assert diag[0] == 0.7
-    np.testing.assert_allclose(learner._acc, acc_py, rtol=1e-12)
-    assert acc_py[4] == 0.0 and compiled_learn(state, row, np.zeros(2)) == 0 and learner._acc[4] == 1.0
+    np.testing.assert_array_equal(learner._acc, acc_py)
+    assert acc_py[4] == 0.0 and call_learn(handle, row, np.zeros(2)) == 0 and learner._acc[4] == 1.0
 
 
 def test_on_the_phenomena_runner_the_arm_states_are_the_paradigm_arrays_states():

@@ -42,72 +42,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit, types
 
-from motorlearn.arm.two_link import ARM_KERNELS, ARM_KERNELS_TYPE
 from motorlearn.environment.base import Environment
 from motorlearn.errors import ConfigError
 from motorlearn.learning.interface import InverseModelBase, Step
+from motorlearn.memory._arm_learner import FEEDFORWARD, LEARN, TrialLearnerState, trial_learner_step
 
-__all__ = ["TrialLevelLearner", "build_arm_learner", "compiled_feedforward", "compiled_learn",
-           "trial_learner_step"]
-
-
-@njit(cache=True)
-def trial_learner_step(arm, par, elbow_sign, x, q, qd, M, B, K, rest, output, baseline, out):
-    """One control step of :class:`TrialLevelLearner`: writes τ̂_FF into ``out`` (2,) and returns
-    (F · F_ref, |F_ref|²) of the regression, F_ref at the actual hand state (module docstring).
-
-    arm the arm's entry points (:data:`motorlearn.arm.two_link.ARM_KERNELS`, first-class
-    functions); par the arm's (10,) parameters; x (8,) the model input (p_d, v_d, a_d, F); q, qd actual joint
-    angles and velocities; M, B, K (2, 2), rest (2,) the reference field; output x_n; baseline
-    1.0 adds the arm's own inverse dynamics along the desired movement, I(θ_d) θ̈_d + C θ̇_d."""
-    arm_terms = arm[0][0]
-    t = arm_terms(par, q[0], q[1], 0.0, 0.0)
-    j11, j12, j21, j22 = t[2], t[3], t[4], t[5]
-    px, py = t[0], t[1]
-    vx = j11 * qd[0] + j12 * qd[1]
-    vy = j21 * qd[0] + j22 * qd[1]
-    ax, ay = x[4], x[5]
-    dx, dy = px - rest[0], py - rest[1]
-    fx = M[0, 0] * ax + M[0, 1] * ay + B[0, 0] * vx + B[0, 1] * vy + K[0, 0] * dx + K[0, 1] * dy
-    fy = M[1, 0] * ax + M[1, 1] * ay + B[1, 0] * vx + B[1, 1] * vy + K[1, 0] * dx + K[1, 1] * dy
-    num = x[6] * fx + x[7] * fy
-    den = fx * fx + fy * fy
-    out[0] = 0.0
-    out[1] = 0.0
-    if output == 0.0 and baseline == 0.0:
-        return num, den
-    pd = np.empty((1, 2))
-    pd[0, 0] = x[0]
-    pd[0, 1] = x[1]
-    qdes = arm[1][0](par, pd, elbow_sign)
-    if not qdes[0, 0] == qdes[0, 0]:   # unreachable desired position: no feed-forward
-        return num, den
-    q1, q2 = qdes[0, 0], qdes[0, 1]
-    t = arm_terms(par, q1, q2, 0.0, 0.0)
-    d11, d12, d21, d22 = t[2], t[3], t[4], t[5]
-    if output != 0.0:
-        dx, dy = x[0] - rest[0], x[1] - rest[1]
-        gx = M[0, 0] * ax + M[0, 1] * ay + B[0, 0] * x[2] + B[0, 1] * x[3] + K[0, 0] * dx + K[0, 1] * dy
-        gy = M[1, 0] * ax + M[1, 1] * ay + B[1, 0] * x[2] + B[1, 1] * x[3] + K[1, 0] * dx + K[1, 1] * dy
-        out[0] = output * (d11 * gx + d21 * gy)
-        out[1] = output * (d12 * gx + d22 * gy)
-    if baseline != 0.0:
-        det = d11 * d22 - d12 * d21
-        w1 = (d22 * x[2] - d12 * x[3]) / det            # θ̇_d = J⁻¹ v_d
-        w2 = (-d21 * x[2] + d11 * x[3]) / det
-        t = arm_terms(par, q1, q2, w1, w2)
-        e11, e12, e21, e22 = t[6], t[7], t[8], t[9]
-        rx = ax - (e11 * w1 + e12 * w2)
-        ry = ay - (e21 * w1 + e22 * w2)
-        a1 = (d22 * rx - d12 * ry) / det                # θ̈_d = J⁻¹ (a_d − J̇ θ̇_d)
-        a2 = (-d21 * rx + d11 * ry) / det
-        i11, i12, i22 = t[10], t[11], t[12]
-        c11, c12, c21, c22 = t[13], t[14], t[15], t[16]
-        out[0] += i11 * a1 + i12 * a2 + c11 * w1 + c12 * w2
-        out[1] += i12 * a1 + i22 * a2 + c21 * w1 + c22 * w2
-    return num, den
+__all__ = ["TrialLevelLearner", "build_arm_learner", "trial_learner_step"]
 
 
 class TrialLevelLearner(InverseModelBase):
@@ -253,33 +194,34 @@ class TrialLevelLearner(InverseModelBase):
             self.start_movement()
         f = self.field
         out = np.empty(2)
-        num, den = trial_learner_step(ARM_KERNELS, self._par, self._elbow,
-                                      np.asarray(step.x, dtype=float),
-                                      np.asarray(step.q, dtype=float), np.asarray(step.qd, dtype=float),
-                                      f.M, f.B, f.K, f.rest, self.output, self._acc[6], out)
+        num, den = trial_learner_step(self._par, self._elbow,
+                                      np.ascontiguousarray(step.x, dtype=float),
+                                      np.ascontiguousarray(step.q, dtype=float),
+                                      np.ascontiguousarray(step.qd, dtype=float),
+                                      np.ascontiguousarray(f.M, dtype=float),
+                                      np.ascontiguousarray(f.B, dtype=float),
+                                      np.ascontiguousarray(f.K, dtype=float),
+                                      np.ascontiguousarray(f.rest, dtype=float),
+                                      self.output, self._acc[6], out)
         self._acc[2] += num
         self._acc[3] += den
         self._acc[5] += 1.0
         return out
 
     def compiled_learner(self) -> Any:
-        """This learner's kernels for a control loop that runs learners compiled
-        (``motorlearn.learning.compiled.CompiledLearner``): the same arithmetic as :meth:`feedforward` and :meth:`learn`, on the arrays the
-        Python methods use, so :meth:`finish_trial` reads either path's sums."""
+        """This learner's two functions of the learner contract
+        (``motorlearn.learning.compiled.CompiledLearner``): the same arithmetic as
+        :meth:`feedforward` and :meth:`learn`, on the arrays the Python methods use, so
+        :meth:`finish_trial` reads either path's sums."""
         from motorlearn.learning.compiled import CompiledLearner
 
         if self._current is None:
             self.start_movement()
-        state = self.kernel_state()
-        return CompiledLearner(compiled_feedforward, compiled_learn, state, lambda: state)
-
-    def kernel_state(self) -> tuple:
-        """The state tuple of :func:`compiled_feedforward` and :func:`compiled_learn`: (arm
-        parameters, M, B, K, rest of the reference field, the accumulators this learner reads,
-        the arm's entry points)."""
         f = self.field
-        return (self._par, np.array(f.M, dtype=float), np.array(f.B, dtype=float),
-                np.array(f.K, dtype=float), np.array(f.rest, dtype=float), self._acc, ARM_KERNELS)
+        owner = TrialLearnerState(self._par, np.array(f.M, dtype=float), np.array(f.B, dtype=float),
+                                  np.array(f.K, dtype=float), np.array(f.rest, dtype=float),
+                                  self._acc)
+        return CompiledLearner(FEEDFORWARD, LEARN, owner.address, owner)
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """The per-step pseudo-target is not used: the model learns once per trial from f̂. Marks
@@ -297,32 +239,6 @@ class TrialLevelLearner(InverseModelBase):
     def diagnostics(self) -> np.ndarray:
         """(1,) the motor output x_n of the current movement."""
         return np.array([self.output])
-
-
-_f8_1 = types.float64[::1]
-_f8_2 = types.float64[:, ::1]
-_STATE = types.Tuple((_f8_1, _f8_2, _f8_2, _f8_2, _f8_1, _f8_1, ARM_KERNELS_TYPE))
-
-
-@njit(types.none(_STATE, _f8_1, _f8_1, _f8_1), cache=True)
-def compiled_feedforward(state, step, out, diag):
-    """:meth:`TrialLevelLearner.feedforward` for a Step in the compiled layout (x (8), q (2),
-    q̇ (2), τ_prev (2), dt); state = (arm parameters, M, B, K, rest, accumulators)."""
-    par, M, B, K, rest, acc, arm = state
-    num, den = trial_learner_step(arm, par, acc[0], step[0:8], step[8:10], step[10:12], M, B, K, rest,
-                                  acc[1], acc[6], out)
-    acc[2] += num
-    acc[3] += den
-    acc[5] += 1.0
-    if diag.shape[0] > 0:
-        diag[0] = acc[1]
-
-
-@njit(types.int64(_STATE, _f8_1, _f8_1), cache=True)
-def compiled_learn(state, step, target):
-    """:meth:`TrialLevelLearner.learn`: marks the movement as a training movement; returns 0."""
-    state[5][4] = 1.0
-    return 0
 
 
 def build_arm_learner(name: str, arm: Any, field: Environment | None = None, *,

@@ -46,7 +46,7 @@ class IdealCompensator(InverseModelBase):
         self._qdd = np.zeros((1, 2))
 
     def feedforward(self, step: Step) -> np.ndarray:
-        from motorlearn.arm.two_link import ARM_KERNELS, joint_trajectory_kernel
+        from motorlearn.arm.two_link import joint_trajectory_kernel
         from motorlearn.simulation.plant import inverse_dynamics_batch
 
         x = step.x
@@ -58,7 +58,7 @@ class IdealCompensator(InverseModelBase):
         if bad >= 0:
             raise ValueError(f"x: desired hand position {x[0:2].tolist()} is out of reach")
         M, B, K, rest = self._env
-        return inverse_dynamics_batch(ARM_KERNELS, self._par, M, B, K, rest, self._q, self._qd, self._qdd)[0]
+        return inverse_dynamics_batch(self._par, M, B, K, rest, self._q, self._qd, self._qdd)[0]
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """A fixed compensator does not learn."""
