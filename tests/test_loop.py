@@ -291,3 +291,171 @@ def test_joint_trajectory_memo_is_per_arm_geometry(setup):
     assert not np.array_equal(a.q_d, b.q_d)
     np.testing.assert_array_equal(a.q_d, c.q_d)
     np.testing.assert_array_equal(a.q, c.q)
+
+
+# ------------------------------------------------ a compiled learner that is not built in
+LMS_C = r"""
+#include "contract.h"
+/* state: W (2x8) row-major, b (2), learning rate, capacity, samples learned, refuse at */
+enum { W = 0, B = 16, ETA = 18, CAP = 19, COUNT = 20, REFUSE = 21 };
+
+static void predict(const double *s, const double *x, double *y) {
+    for (int o = 0; o < 2; o++) {
+        double acc = s[B + o];
+        for (int j = 0; j < 8; j++) acc += s[W + 8 * o + j] * x[j];
+        y[o] = acc;
+    }
+}
+
+int lms_feedforward(void *state, const double *step, double *out, double *diag) {
+    const double *s = state;
+    predict(s, step + ML_STEP_X, out);
+    diag[0] = s[B];
+    return ML_OK;
+}
+
+int lms_learn(void *state, const double *step, const double *target) {
+    double *s = state;
+    double y[2];
+    if (s[COUNT] >= s[CAP]) return ML_LEARN_GROW;
+    if (s[REFUSE] > 0.0 && s[COUNT] + 1.0 == s[REFUSE]) return ML_LEARN_REFUSED;
+    predict(s, step + ML_STEP_X, y);
+    for (int o = 0; o < 2; o++) {
+        double e = target[o] - y[o];
+        for (int j = 0; j < 8; j++) s[W + 8 * o + j] += s[ETA] * e * step[ML_STEP_X + j];
+        s[B + o] += s[ETA] * e;
+    }
+    s[COUNT] += 1.0;
+    return ML_OK;
+}
+"""
+
+
+class LMS(InverseModelBase):
+    """The C learner above written in Python, same operations in the same order."""
+
+    def __init__(self, eta: float, refuse_at: int = 0) -> None:
+        self.W = [[0.0] * 8 for _ in range(2)]
+        self.b = [0.0, 0.0]
+        self.eta = eta
+        self.count = 0
+        self.refuse_at = refuse_at
+
+    def _predict(self, x: np.ndarray) -> list[float]:
+        y = []
+        for o in range(2):
+            acc = self.b[o]
+            for j in range(8):
+                acc += self.W[o][j] * float(x[j])
+            y.append(acc)
+        return y
+
+    def feedforward(self, step: Step) -> np.ndarray:
+        return np.array(self._predict(step.x))
+
+    def learn(self, step: Step, target: np.ndarray) -> None:
+        if self.refuse_at and self.count + 1 == self.refuse_at:
+            raise ValueError(f"sample {self.count + 1} refused")
+        y = self._predict(step.x)
+        for o in range(2):
+            e = float(target[o]) - y[o]
+            for j in range(8):
+                self.W[o][j] += self.eta * e * float(step.x[j])
+            self.b[o] += self.eta * e
+        self.count += 1
+
+    def size(self) -> int:
+        return 1
+
+    def diagnostics(self) -> np.ndarray:
+        return np.array([self.b[0]])
+
+
+@pytest.fixture(scope="module")
+def lms_library(tmp_path_factory):
+    """The C learner, compiled into a shared library and loaded with ctypes."""
+    import ctypes
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    import motorlearn.learning
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    d = tmp_path_factory.mktemp("lms")
+    (d / "lms.c").write_text(LMS_C)
+    include = Path(motorlearn.learning.__file__).parent
+    subprocess.run([cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", f"-I{include}",
+                    str(d / "lms.c"), "-o", str(d / "liblms.so")], check=True)
+    return ctypes.CDLL(str(d / "liblms.so"))
+
+
+class CompiledLMS(LMS):
+    """The LMS learner whose compiled functions are the C library's; the state lives in a
+    numpy array. Its capacity starts small, so the loop asks it to grow."""
+
+    def __init__(self, lib, eta: float, capacity: int, refuse_at: int = 0) -> None:
+        super().__init__(eta, refuse_at)
+        self.lib = lib
+        self.state = np.zeros(22)
+        self.state[18] = eta
+        self.state[19] = capacity
+        self.state[21] = refuse_at
+        self.grown = 0
+
+    def compiled_learner(self):
+        import ctypes
+
+        from motorlearn.learning.compiled import CompiledLearner
+
+        return CompiledLearner(ctypes.cast(self.lib.lms_feedforward, ctypes.c_void_p).value,
+                               ctypes.cast(self.lib.lms_learn, ctypes.c_void_p).value,
+                               self.state.ctypes.data, self.state, self._grow)
+
+    def _grow(self):
+        self.state = np.concatenate([self.state])  # new storage, as a growing learner has
+        self.state[19] *= 2
+        self.grown += 1
+        return self.compiled_learner()
+
+    def feedforward(self, step: Step) -> np.ndarray:
+        raise AssertionError("the compiled loop called the Python feedforward")
+
+    def learn(self, step: Step, target: np.ndarray) -> None:
+        """The Python learn on the compiled state (the loop replays a refused sample here)."""
+        self.count = int(self.state[20])
+        super().learn(step, target)
+
+
+def test_a_compiled_learner_from_c_runs_in_the_loop_bit_for_bit(setup, lms_library):
+    """A learner written in C against contract.h, compiled by the test and passed to the loop
+    by its functions' addresses, gives the record of the same learner written in Python, bit
+    for bit, through the loop's requests to grow."""
+    arm, tr, pd = setup
+    env = CurlField(30.0)
+    py, c = LMS(0.02), CompiledLMS(lms_library, 0.02, capacity=8)
+    for learn in (True, True, False):
+        rp = run_movement(Plant(arm, env), tr, pd, py, learn=learn)
+        rc = run_movement(Plant(arm, env), tr, pd, c, learn=learn)
+        for key in ("q", "qd", "p", "v", "a", "F", "tau_ff", "tau_fb", "x", "diagnostics"):
+            np.testing.assert_array_equal(getattr(rc, key), getattr(rp, key), err_msg=key)
+    assert np.abs(rp.tau_ff).max() > 0.01
+    np.testing.assert_array_equal(c.state[:16].reshape(2, 8), np.array(py.W))
+    np.testing.assert_array_equal(c.state[16:18], py.b)
+    assert c.state[20] == py.count == 2 * (len(tr) - 1)
+    assert c.grown == 7  # capacity 8 → 1024 for the 600 samples
+
+
+def test_a_sample_the_compiled_learner_refuses_is_replayed_through_its_python_learn(
+        setup, lms_library):
+    """ML_LEARN_REFUSED: the loop replays the sample through the learner's Python learn, whose
+    error reaches the caller; the plant is left at the movement's start."""
+    arm, tr, pd = setup
+    plant = Plant(arm, NullField())
+    c = CompiledLMS(lms_library, 0.02, capacity=10_000, refuse_at=57)
+    with pytest.raises(ValueError, match="sample 57 refused"):
+        run_movement(plant, tr, pd, c, learn=True)
+    assert c.state[20] == 56
+    np.testing.assert_allclose(plant.hand_position, tr.position[0], atol=1e-12)
