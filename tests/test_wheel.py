@@ -1,12 +1,12 @@
-"""The package as users get it: a wheel, installed into a fresh virtual environment, runs a
-short reproduction from another directory with the configurations it ships.
+"""The package as users get it: a wheel holding the compiled core, installed into a fresh
+virtual environment, runs a short reproduction from another directory with the configurations
+it ships, and its first run is the same work as its second: nothing is compiled or cached at
+run time (the installed package's files are the same before and after the first run).
 
-The wheel is built without build isolation (setuptools is a test dependency) and installed
-with --no-deps into a venv without pip whose site-packages reaches this environment's
-dependencies through a .pth line (not its .pth files: the editable install of this checkout
-stays invisible), so nothing is downloaded. The run compiles nothing: the installed copy has
-no numba cache yet, so it runs with NUMBA_DISABLE_JIT=1 on a configuration of a few hundred
-milliseconds of movement (the same code, interpreted).
+The wheel is built without build isolation (setuptools and Cython are test dependencies) and
+installed with --no-deps into a venv without pip whose site-packages reaches this
+environment's dependencies through a .pth line (not its .pth files: the editable install of
+this checkout stays invisible), so nothing is downloaded.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import subprocess
 import sys
 import sysconfig
 import tomllib
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,6 +41,14 @@ def test_a_wheel_installed_in_a_fresh_venv_reproduces_from_another_directory(tmp
                     "-q", "-w", str(wheels), str(ROOT)], check=True, cwd=tmp_path,
                    capture_output=True, timeout=300)
     (wheel,) = wheels.glob("motorlearn-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    # every Cython module of the source tree is in the wheel compiled, and no C source is
+    pyx = sorted(p.relative_to(ROOT / "src").with_suffix("").as_posix()
+                 for p in (ROOT / "src" / "motorlearn").rglob("*.pyx"))
+    assert pyx, "the source tree has no compiled core"
+    compiled = {n.split(".")[0] for n in names if n.endswith(".so") or n.endswith(".pyd")}
+    assert set(pyx) <= compiled, sorted(set(pyx) - compiled)
+    assert not [n for n in names if n.endswith(".c")]
     env_dir = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True,
                    timeout=120)
@@ -57,7 +66,7 @@ def test_a_wheel_installed_in_a_fresh_venv_reproduces_from_another_directory(tmp
     work = tmp_path / "elsewhere"
     work.mkdir()
     (work / "tiny.toml").write_text(TINY)
-    env.update(NUMBA_DISABLE_JIT="1", MPLBACKEND="Agg")
+    env.update(MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
     # the installed package, not this checkout, and its shipped configuration
     where = subprocess.run(
         [str(py), "-c", "import motorlearn, json; from motorlearn.experiments.config import "
@@ -68,10 +77,23 @@ def test_a_wheel_installed_in_a_fresh_venv_reproduces_from_another_directory(tmp
     assert pkg.startswith(str(site)) and cfg_path.startswith(str(site))
     shipped = tomllib.loads(Path(cfg_path).read_text())
     assert shipped == tomllib.loads((ROOT / "configs" / "lonini2009.toml").read_text())
-    run = subprocess.run([str(env_dir / "bin" / "motorlearn"), "reproduce", "--config",
-                          "tiny.toml", "--out", "out", "--quiet"], cwd=work, env=env,
-                         capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-2000:]
-    res = json.loads((work / "out" / "results.json").read_text())
+    installed = Path(pkg).parent
+
+    def files() -> dict[str, tuple[int, int]]:
+        return {str(p.relative_to(installed)): (p.stat().st_size, p.stat().st_mtime_ns)
+                for p in installed.rglob("*") if p.is_file()}
+
+    before = files()
+    results = []
+    for out in ("first", "second"):
+        run = subprocess.run([str(env_dir / "bin" / "motorlearn"), "reproduce", "--config",
+                              "tiny.toml", "--out", out, "--quiet"], cwd=work, env=env,
+                             capture_output=True, text=True, timeout=600)
+        assert run.returncode == 0, run.stderr[-2000:]
+        if out == "first":
+            assert files() == before  # nothing compiled or cached into the package
+        results.append(json.loads((work / out / "results.json").read_text()))
+    res = results[0]
     assert res["seed"] == 4 and res["table3"]["object1"]["pd"] > 0
     assert res["config"]["lwpr"] == shipped["lwpr"] | res["config"]["lwpr"]
+    assert res["table3"] == results[1]["table3"]
