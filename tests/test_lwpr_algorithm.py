@@ -1,13 +1,8 @@
 """LWPR algorithm: kernels, derivatives, PLS, RF creation / pruning, forgetting, Jacobian,
-confidence, kernels and options, quality on the cross, and the serial / parallel / pure-Python
-code paths (Vijayakumar, D'Souza & Schaal 2005; reference library lwpr 1.2.x)."""
+confidence, kernels and options, quality on the cross, and the serial / parallel code paths
+(Vijayakumar, D'Souza & Schaal 2005; reference library lwpr 1.2.x)."""
 
 from __future__ import annotations
-
-import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -619,36 +614,15 @@ def test_adaptive_parallel_update_times_both_ways_and_changes_nothing(
     assert min(ada._trial_s[0]) > 0.0 and min(ada._trial_s[1]) > 0.0
 
 
-def test_specialised_kernels_equal_the_generic_ones() -> None:
-    """The update kernels compiled for one n (a compile-time constant) give bit-identical
-    models to the version compiled for every n."""
-    rng = np.random.default_rng(22)
-    for n, kw in ((1, {}), (2, dict(diag_only=False, meta=True)), (3, dict(kernel="bisquare"))):
-        X = rng.uniform(-1, 1, (400, n))
-        Y = np.c_[np.sin(3 * X[:, 0]), X.sum(axis=1) ** 2]
-        a = LWPR(n, 2, init_D=20.0, **kw)
-        b = LWPR(n, 2, init_D=20.0, **kw)
-        assert isinstance(a._entry, K.Specialised) and a._entry.n == n
-        b._entry = K.Generic
-        pa = a.partial_fit(X[:300], Y[:300])
-        pb = b.partial_fit(X[:300], Y[:300])
-        ua = np.array([a.update(x, y) for x, y in zip(X[300:], Y[300:], strict=True)])
-        ub = np.array([b.update(x, y) for x, y in zip(X[300:], Y[300:], strict=True)])
-        assert np.array_equal(pa, pb, equal_nan=True) and np.array_equal(ua, ub, equal_nan=True)
-        assert a.state_bytes() == b.state_bytes(), n
-    assert K.entry_points(K.SPECIALISED_MAX_N + 1) is K.Generic
-    assert K.entry_points(2) is K.entry_points(2)
-
-
 @pytest.mark.parametrize(
     ("n", "n_out", "kw"),
     [(2, 1, dict(diag_only=False, meta=True)), (3, 2, dict(kernel="bisquare")),
-     (K.SPECIALISED_MAX_N + 1, 1, dict(init_D=1.0))],
+     (9, 1, dict(init_D=1.0))],
 )  # fmt: skip
 def test_one_sample_prediction_is_the_batch_row(n: int, n_out: int, kw: dict) -> None:
     """predict(x) for one native float64 vector (the compiled one-sample path), the batch
-    predict (specialised for n), the generic batch kernel and the parallel one agree to the
-    last bit, also where no RF is active (NaN) and at other cutoffs."""
+    predict, the batch kernel and the parallel one agree to the last bit, also where no RF is
+    active (NaN) and at other cutoffs."""
     rng = np.random.default_rng(23)
     X = rng.uniform(-1, 1, (300, n))
     Y = np.column_stack([np.sin(3 * X[:, 0]) + o * X.sum(axis=1) for o in range(n_out)])
@@ -670,42 +644,6 @@ def test_one_sample_prediction_is_the_batch_row(n: int, n_out: int, kw: dict) ->
     assert np.array_equal(m.predict(x), m.predict(x.astype(">f8")))
     assert np.array_equal(m.predict(x), m.predict(np.repeat(x, 2)[::2]))
     assert np.array_equal(m.predict(x, fill_value=float("nan")), m.predict(x))
-
-
-_PARITY = """
-import hashlib, json, sys
-import numpy as np
-from motorlearn.lwpr import LWPR
-rng = np.random.default_rng(13)
-X = rng.uniform(-1, 1, (300, 2))
-Y = np.c_[np.sin(3 * X[:, 0]), X[:, 0] * X[:, 1]]
-m = LWPR(2, 2, init_D=25.0, diag_only=False, meta=True)
-p = m.partial_fit(X, Y)
-yp, conf = m.predict(X[:40], return_conf=True)
-_, J = m.predict_jacobian(X[0])
-m1 = LWPR(2, 1, init_D=25.0)  # the one-sample fast paths of update() and predict()
-u = [m1.update(X[i], Y[i, :1])[0] for i in range(150)]
-y1 = [m1.predict(X[i])[0] for i in range(20)]
-print(json.dumps({"p": np.nan_to_num(p).tolist(), "y": yp.tolist(), "c": conf.tolist(),
-                  "J": J.tolist(), "rfs": list(m.n_rfs) + list(m1.n_rfs),
-                  "u": np.nan_to_num(u).tolist(), "y1": y1}))
-"""
-
-
-def test_pure_python_mode_matches_compiled() -> None:
-    """NUMBA_DISABLE_JIT=1 runs the same kernels as Python: same results."""
-
-    def run(disable: bool) -> dict:
-        env = dict(os.environ)
-        env["NUMBA_DISABLE_JIT"] = "1" if disable else "0"
-        out = subprocess.run([sys.executable, "-c", _PARITY], env=env, capture_output=True,
-                             text=True, timeout=600, check=True)  # fmt: skip
-        return json.loads(out.stdout.strip().splitlines()[-1])
-
-    a, b = run(False), run(True)
-    assert a["rfs"] == b["rfs"]
-    for key in ("p", "y", "c", "J", "u", "y1"):
-        assert np.allclose(a[key], b[key], rtol=1e-9, atol=1e-12), key
 
 
 @pytest.mark.parametrize(

@@ -68,7 +68,6 @@ Rows r ≥ R of the per-projection fields are unused.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 F_C, F_MX, F_MG, F_M, F_D, F_ALPHA, F_B, F_HM, F_U, F_P, F_SXY, F_SSX = range(12)
 F_BETA, F_SS2, F_SSY, F_H, F_RR, F_SW, F_SECV, F_ND, F_LAM, F_S = range(12, 22)
@@ -120,7 +119,6 @@ KERNEL_GAUSSIAN = 0
 KERNEL_BISQUARE = 1
 
 
-@njit(cache=True)
 def rf_offsets(n: int) -> np.ndarray:
     """Cumulative field sizes per RF (field f has size offs[f+1] - offs[f]); the last entry
     is the number of doubles per RF. Defines the canonical (file) order of the fields."""
@@ -162,13 +160,11 @@ SOA_FIELDS = (F_C, F_MG, F_M)
 PACKED_DIAG_FIELDS = (F_M, F_D, F_ALPHA, F_B, F_HM)
 
 
-@njit(cache=True)
 def rec_size(n: int) -> int:
     """Doubles per RF record (all fields except SOA_FIELDS)."""
     return 11 * n + 8 * n * n + 7
 
 
-@njit(cache=True)
 def mirror_base(n: int, cap: int) -> int:
     """Start in one fbuf row of the transposed copy of every RF's centre c and m_diag that
     follows the fields: c[k, i] at ``base + i·cap + k``, m_diag[k, i] at
@@ -177,7 +173,6 @@ def mirror_base(n: int, cap: int) -> int:
     return cap * (13 * n + 9 * n * n + 7)
 
 
-@njit(cache=True)
 def row_length(n: int, cap: int) -> int:
     """Doubles in one fbuf row of capacity cap: the fields (``rf_offsets(n)[-1]`` per RF) and
     the transposed copy of c and m_diag (2·n per RF, :func:`mirror_base`), which makes the
@@ -186,7 +181,6 @@ def row_length(n: int, cap: int) -> int:
     return cap * (15 * n + 9 * n * n + 7)
 
 
-@njit(cache=True)
 def field_bases(n: int, cap: int) -> tuple:
     """Start index in one fbuf row of field f of RF 0; with :func:`field_strides`, element
     t of field f of RF k is at ``bases[f] + k * strides[f] + t`` (t in row-major order for
@@ -205,7 +199,6 @@ def field_bases(n: int, cap: int) -> tuple:
     )  # fmt: skip
 
 
-@njit(cache=True)
 def field_strides(n: int) -> tuple:
     """Distance between the same field of consecutive RFs (see :func:`field_bases`)."""
     r = 11 * n + 8 * n * n + 7

@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -89,7 +88,6 @@ _UNIT_STRIDE = (_FLOAT64.itemsize,)
 _NDARRAY = np.ndarray  # (module constants: one lookup less in the one-sample fast paths)
 _empty = np.empty
 _NAN = np.nan  # predict()'s default fill_value (its fast path tests for this object)
-_JIT = K.JIT  # the one-sample fast paths need compiled kernels (they take buffer addresses)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
 # times the batch length for partial_fit). partial_fit forks once per batch, each thread
 # streaming the whole batch through one output's sub-model. update() handles one sample: a
@@ -134,38 +132,8 @@ class ReceptiveFields:
 UPDATE_OK = K.OK
 """Return code of an update kernel: the sample was learned."""
 UPDATE_NEED_GROW = K.NEED_GROW
-"""Return code of an update kernel: some sub-model is at capacity, nothing changed; call
-``LWPRKernels.grow()`` and update again (other codes: the sample was refused, nothing changed)."""
-UPDATE_SIGNATURE = K.UPDATE_SIGNATURE
-PREDICT_SIGNATURE = K.PREDICT_SIGNATURE
-PREDICT_ONE_SIGNATURE = K.PREDICT_ONE_SIGNATURE
-
-
-class LWPRKernels(NamedTuple):
-    """LWPR's public kernel handle, for compiled code that drives a model sample by sample
-    (e.g. a learner's kernels called from the control loop's compiled path).
-
-    ``update(fbuf, ibuf, hp, x, y, out, scr) -> code`` (x (n_in,), y (n_out,) in physical
-    units; ``out`` (n_out,) receives the prediction before the update; code ``UPDATE_OK``,
-    ``UPDATE_NEED_GROW`` or a refusal) is what :meth:`LWPR.update` computes;
-    ``predict(fbuf, ibuf, hp, X, cutoff, fill, Y, CONF, MAXW, want_conf)`` (X (N, n_in);
-    Y, CONF, MAXW (N, n_out) written) is :meth:`LWPR.predict`. Both are compiled with explicit
-    signatures (``UPDATE_SIGNATURE``, ``PREDICT_SIGNATURE``): pass them to a kernel as
-    first-class functions (in a 1-tuple), so that its cache holds no copy of LWPR's code. The
-    arrays of ``state`` = (fbuf, ibuf, hp, scr) are the model's own, valid until ``grow()``,
-    which doubles the capacity and returns the new state.
-    """
-
-    update: Any
-    predict: Any
-    state: tuple
-    grow: Callable[[], tuple]
-    predict_one: Any = None
-    """``predict_one(fbuf, ibuf, hp, x, cutoff, y, scr) -> ok`` (``PREDICT_ONE_SIGNATURE``):
-    one sample's prediction y (n_out,) at x (n_in,) as ``predict`` computes it with
-    fill = NaN, without allocating (it uses ``scr``, as ``update`` does). An ``update`` of
-    the same x right after it reuses its distances and RF predictions (the same values, so
-    the same update bit for bit): the order of the control loop's feedback-error learning."""
+"""Return code of an update kernel: some sub-model is at capacity, nothing changed; grow and
+update again (other codes: the sample was refused, nothing changed)."""
 
 
 def _real_parameter(idx: int, name: str, doc: str) -> property:
@@ -328,16 +296,15 @@ class LWPR:
         K.mirror_rebuild(self._fbuf, self._ibuf, self._n_in)
         self._scr = np.zeros((self._n_out, int(K.scratch_size(self._n_in, cap))))
         self._ybuf = np.zeros(1)
-        # the buffers' addresses, for the one-sample fast paths (every change of fbuf,
-        # ibuf or hp is followed by this call): an array kept here, passed by its address
-        self._addr_buf = K.buffer_addresses(self._fbuf, self._ibuf, self._hp, self._scr)
-        self._addr = int(self._addr_buf.ctypes.data)
+        # the buffers as the C kernels take them, for the one-sample fast paths and the
+        # compiled learners (every change of fbuf, ibuf or hp is followed by this call)
+        self._bufs = K.ModelBuffers(self._fbuf, self._ibuf, self._hp, self._scr)
+        self._update1 = self._bufs.update1
+        self._predict1 = self._bufs.predict1
 
     def _init_runtime(self) -> None:
         """What a model holds besides its state and buffers (not saved, not copied)."""
         self._entry = K.entry_points(self._n_in)  # compiled update kernels for this n_in
-        self._update1: Any = None  # compiled entries of the one-sample fast paths
-        self._predict1: Any = None
         self._x_shape = (self._n_in,)
         self._y1_shape = (1,) if self._n_out == 1 else None  # (update()'s fast path)
         self._y_shape = (self._n_out,)
@@ -346,18 +313,13 @@ class LWPR:
         self._trial_par = False
 
     @property
-    def kernels(self) -> LWPRKernels:
-        """The compiled update and prediction of this model and the arrays they work on
-        ``(fbuf, ibuf, hp, scr)``; see :class:`LWPRKernels`."""
-        return LWPRKernels(K.update_entry, K.predict_entry, self._kernel_state(),
-                           self._grow_for_kernels, K.predict_one_entry)
-
-    def _kernel_state(self) -> tuple:
-        return (self._fbuf, self._ibuf, self._hp, self._scr)
-
-    def _grow_for_kernels(self) -> tuple:
-        self._grow()
-        return self._kernel_state()
+    def buffers(self) -> K.ModelBuffers:
+        """The model's buffers as the C entry points of ``motorlearn.lwpr._kernels`` take them
+        (``_kernels.pxd``: ``lwpr_update``, ``lwpr_predict_one`` on ``LWPRBuffers``), for
+        compiled code that drives the model sample by sample. Valid until the model grows
+        (:meth:`update` at capacity, :meth:`partial_fit`, loading a state): take it again
+        after each."""
+        return self._bufs
 
     def _grow(self) -> None:
         """Double the capacity (amortised O(1) per RF), copying every field."""
@@ -417,15 +379,12 @@ class LWPR:
         # comparisons) go to the kernel as they are. It refuses (changing nothing) a sample
         # that is not finite or a model at capacity: the checked path below then raises or
         # grows, and calls it again
-        if (_JIT and type(x) is _NDARRAY and type(y) is _NDARRAY and x.dtype is _FLOAT64
+        if (type(x) is _NDARRAY and type(y) is _NDARRAY and x.dtype is _FLOAT64
                 and y.dtype is _FLOAT64 and x.shape == self._x_shape
                 and y.shape == self._y1_shape and x.strides == _UNIT_STRIDE):  # fmt: skip
             # (y of shape (1,): its one element is contiguous whatever its stride)
             out = _empty(1)
-            f = self._update1
-            if f is None:  # (the compiled update for the types of these arrays, once)
-                f = self._update1 = K.compiled_entry(self._entry.update_at, (0, out, out, out))
-            if f(self._addr, x, y, out) == 0:
+            if self._update1(x, y, out) == 0:
                 return out
         return self._update_checked(x, y)
 
@@ -539,16 +498,12 @@ class LWPR:
         # a float cutoff in [0, 1] and the other options at their defaults go straight to
         # the compiled one-sample kernel (it refuses non-finite x; the checks below then
         # raise as for any input)
-        if (_JIT and type(X) is _NDARRAY and X.dtype is _FLOAT64 and X.shape == self._x_shape
+        if (type(X) is _NDARRAY and X.dtype is _FLOAT64 and X.shape == self._x_shape
                 and X.strides == _UNIT_STRIDE and type(cutoff) is float and 0.0 <= cutoff <= 1.0
                 and return_conf is False and return_max_w is False
                 and fill_value is _NAN):  # fmt: skip
             y = _empty(self._n_out)
-            f = self._predict1
-            if f is None:  # (the compiled one-sample prediction for these types, once)
-                f = self._predict1 = K.compiled_entry(self._entry.predict_one_at,
-                                                      (0, y, cutoff, y))  # fmt: skip
-            if f(self._addr, X, cutoff, y):
+            if self._predict1(X, cutoff, y):
                 return y
         if not (type(cutoff) is float and 0.0 <= cutoff <= 1.0):
             cutoff = check_real("cutoff", cutoff, low=0.0, high=1.0, low_open=False)
