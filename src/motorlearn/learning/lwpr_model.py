@@ -34,17 +34,10 @@ import dataclasses
 from typing import Any
 
 import numpy as np
-from numba import njit, types
 
-from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, CompiledLearner
+from motorlearn.learning.compiled import CompiledLearner
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.learning.lwpr_parameters import PARAMETERS as MODEL_PARAMETERS
-from motorlearn.lwpr.model import (
-    PREDICT_ONE_SIGNATURE,
-    UPDATE_NEED_GROW,
-    UPDATE_OK,
-    UPDATE_SIGNATURE,
-)
 from motorlearn.lwpr.parameters import PARAMETERS as LWPR_PARAMETERS
 
 __all__ = ["FORCE_INPUTS", "LWPRInverseModel"]
@@ -125,10 +118,6 @@ class LWPRInverseModel(InverseModelBase):
         self._prev_step: Step | None = None
         self._prev_xn = np.zeros(8)
         self._yn = np.zeros(2)
-        self._xn1 = np.zeros((1, 8))  # scratch of the compiled kernels
-        self._xn = np.zeros(8)
-        self._out2 = np.zeros(2)
-        self._ycw = np.zeros((3, 1, 2))
 
     @classmethod
     def from_config(cls, config: Any) -> LWPRInverseModel:
@@ -241,69 +230,19 @@ class LWPRInverseModel(InverseModelBase):
         return tuple(int(k) for k in self.lwpr.n_rfs)
 
     def compiled_learner(self) -> CompiledLearner:
-        """This model's kernels for the control loop's compiled path (see
-        :mod:`motorlearn.learning.compiled`): the same arithmetic as :meth:`feedforward` and
-        :meth:`learn`, calling LWPR through its public kernel handle
-        (:attr:`motorlearn.lwpr.LWPR.kernels`) as first-class functions. Take a fresh one for
-        every movement (the state changes when LWPR grows)."""
-        handle = self.lwpr.kernels
-        own = (self._in_mid, self._in_scale, self._out_mid, self._out_half, self._xn1,
-               self._xn, self._yn, self._out2, self._ycw, (handle.update,), (handle.predict_one,))
+        """This model's two functions of the learner contract for the control loop's compiled
+        path (:mod:`motorlearn.learning.compiled`; ``_lwpr_learner.pyx``): the same arithmetic
+        as :meth:`feedforward` and :meth:`learn`, calling LWPR's C entry points on its
+        buffers. Take a fresh one for every movement (the state changes when LWPR grows; the
+        handle's ``grow`` enlarges LWPR and returns the new handle)."""
+        from motorlearn.learning import _lwpr_learner as C
 
-        def grow() -> tuple:
-            return tuple(handle.grow()) + own
+        owner = C.LWPRLearnerState(self.lwpr.buffers, self._in_mid, self._in_scale,
+                                   self._out_mid, self._out_half)
 
-        return CompiledLearner(_feedforward_kernel, _learn_kernel, tuple(handle.state) + own, grow)
+        def grow() -> CompiledLearner:
+            self.lwpr._grow()
+            return self.compiled_learner()
 
-
-# --------------------------------------------------------------------------- compiled learner
-# state = LWPR's (fbuf, ibuf, hp, scr) + Table 2's (in_mid, in_scale, out_mid, out_half) +
-# scratch: xn1 (1, 8) the normalised input of a prediction; xn (8,), yn (2,), out (2,) those
-# of an update; ycw (3, 1, 2) the prediction's Y, CONF, MAXW + LWPR's update and one-sample
-# predict kernels (1-tuples: first-class functions, so that these kernels' cache holds no copy of
-# LWPR's code, which lives in, and is invalidated with, motorlearn/lwpr/_kernels.py)
-_f8_1 = types.float64[::1]
-_f8_2 = types.float64[:, ::1]
-_STATE = types.Tuple((_f8_2, types.int64[:, ::1], _f8_1, _f8_2, _f8_1, _f8_1, _f8_1, _f8_1,
-                      _f8_2, _f8_1, _f8_1, _f8_1, types.float64[:, :, ::1],
-                      types.UniTuple(types.FunctionType(UPDATE_SIGNATURE), 1),
-                      types.UniTuple(types.FunctionType(PREDICT_ONE_SIGNATURE), 1)))  # fmt: skip
-
-
-@njit(types.none(_STATE, _f8_1, _f8_1, _f8_1), cache=True)
-def _feedforward_kernel(state, step, out, diag):
-    """τ̂_FF [N·m] of :meth:`LWPRInverseModel.feedforward` for a Step in the compiled layout."""
-    fbuf, ibuf, hp, scr, in_mid, in_scale, out_mid, out_half, xn1 = state[:9]
-    ycw = state[12]
-    predict_one = state[14][0]
-    x = xn1[0]
-    for j in range(8):
-        x[j] = (step[j] - in_mid[j]) * in_scale[j]
-    y = ycw[0, 0]
-    if not predict_one(fbuf, ibuf, hp, x, 0.001, y, scr):
-        y[0] = np.nan
-        y[1] = np.nan
-    for j in range(2):
-        yj = y[j] if y[j] == y[j] else 0.0  # no RF active: τ̂_FF = 0, as feedforward()
-        out[j] = yj * out_half[j] + out_mid[j]
-
-
-@njit(types.int64(_STATE, _f8_1, _f8_1), cache=True)
-def _learn_kernel(state, step, target):
-    """:meth:`LWPRInverseModel.learn` for a Step in the compiled layout: LEARN_OK,
-    LEARN_GROW or 2 (LWPR refused the sample)."""
-    fbuf, ibuf, hp, scr, in_mid, in_scale, out_mid, out_half = state[:8]
-    xn = state[9]
-    yn = state[10]
-    out = state[11]
-    update = state[13][0]
-    for j in range(8):
-        xn[j] = (step[j] - in_mid[j]) * in_scale[j]
-    for j in range(2):
-        yn[j] = (target[j] - out_mid[j]) / out_half[j]
-    code = update(fbuf, ibuf, hp, xn, yn, out, scr)
-    if code == UPDATE_OK:
-        return LEARN_OK
-    if code == UPDATE_NEED_GROW:
-        return LEARN_GROW
-    return 2
+        return CompiledLearner(C.FEEDFORWARD_ADDRESS, C.LEARN_ADDRESS, owner.address(), owner,
+                               grow)
