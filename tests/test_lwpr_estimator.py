@@ -23,7 +23,7 @@ from motorlearn.lwpr.estimator import LWPRRegressor
 # other reason fails the test.
 INAPPLICABLE = {
     "check_array_api_input": (
-        "LWPR's kernels are numba over numpy float64 arrays; the estimator does not "
+        "LWPR's kernels are compiled C over numpy float64 arrays; the estimator does not "
         "declare array-API support, so there is no other namespace to check"
     ),
     "check_regressor_data_not_an_array": (
@@ -52,19 +52,8 @@ def _sklearn_checks():
     return params
 
 
-@pytest.fixture
-def generic_kernels(monkeypatch):
-    """The kernels compiled once for every input dimension: scikit-learn's checks fit on
-    many numbers of features, each of which would compile its own specialised kernels (the
-    same numbers bit for bit, ``test_specialised_kernels_equal_the_generic_ones``; ~2 min of a
-    cold run)."""
-    from motorlearn.lwpr import _kernels
-
-    monkeypatch.setattr(_kernels, "SPECIALISED_MAX_N", 0)
-
-
 @pytest.mark.parametrize(("estimator", "check"), _sklearn_checks())
-def test_sklearn_estimator_checks(estimator, check, generic_kernels):
+def test_sklearn_estimator_checks(estimator, check):
     try:
         check(estimator)
     except SkipTest as exc:  # a skip would hide a contract violation: fail instead
