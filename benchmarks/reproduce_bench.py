@@ -48,7 +48,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from motorlearn.experiments.config import load_config
 from motorlearn.experiments.protocol import build_setup, make_plant, run_sequential_protocol
@@ -68,12 +67,11 @@ def _rtf(fn, sim_s: float, repeats: int) -> float:
     return sim_s / best
 
 
-@njit
-def _predict_each(predict_one, fbuf, ibuf, hp, X, scr, Y):
-    """predict_one (a 1-tuple: LWPR's first-class kernel) at every row of X into the row of Y,
-    as the loop's feed-forward calls it (cutoff 0.001)."""
+def _predict_each(predict1, X, Y):
+    """LWPR's one-sample prediction (``ModelBuffers.predict1``, the C entry point the loop's
+    feed-forward calls) at every row of X into the row of Y (cutoff 0.001)."""
     for t in range(X.shape[0]):
-        predict_one[0](fbuf, ibuf, hp, X[t], 0.001, Y[t], scr)
+        predict1(X[t], 0.001, Y[t])
 
 
 def shared_pass_speedup(model: LWPRInverseModel, X: np.ndarray, rounds: int = 15
@@ -82,8 +80,8 @@ def shared_pass_speedup(model: LWPRInverseModel, X: np.ndarray, rounds: int = 15
     one-sample prediction at the rows of X (normalised inputs), once with the outputs' shared
     activation pass and once with each output's own pass. The path is chosen by the flag in
     LWPR's scratch (``PC_SHARED``, internal: set here only to time the other path)."""
-    h = model.lwpr.kernels
-    fbuf, ibuf, hp, scr = h.state
+    bufs = model.lwpr.buffers
+    ibuf, scr = bufs.ibuf, bufs.scr
     tag = K._prediction_cache(scr[0], model.lwpr.n_in, int(ibuf[0, K.I_CAP]))[1]
     best = {1.0: np.inf, 2.0: np.inf}
     Y = {f: np.empty((len(X), 2)) for f in best}
@@ -91,7 +89,7 @@ def shared_pass_speedup(model: LWPRInverseModel, X: np.ndarray, rounds: int = 15
         for flag in best:
             tag[K.PC_SHARED] = 0.0 if flag == 1.0 else 2.0
             t0 = time.perf_counter()
-            _predict_each((h.predict_one,), fbuf, ibuf, hp, X, scr, Y[flag])
+            _predict_each(bufs.predict1, X, Y[flag])
             best[flag] = min(best[flag], time.perf_counter() - t0)
             assert tag[K.PC_SHARED] == flag, "the outputs' geometry is not shared"
     assert np.array_equal(Y[1.0], Y[2.0], equal_nan=True)  # the same predictions, bit for bit
