@@ -168,6 +168,7 @@ def test_the_compiled_kernels_compute_what_the_python_methods_do():
     """The learner's two contract functions, called through their addresses as the loop
     calls them, compute what its Python methods do, on the same accumulators."""
     from motorlearn.learning._contract import call_feedforward, call_learn
+
     from motorlearn.learning.interface import Step
 
     m = SingleStateModel(a=1.0, b=0.0)

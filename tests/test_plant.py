@@ -4,9 +4,6 @@ inverse dynamics, integrator convergence order and validation."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -186,34 +183,35 @@ def test_bad_arguments_are_refused_and_change_nothing():
     json.dumps(plant.to_dict())
 
 
-def test_runs_without_jit_and_agrees():
-    code = (
-        "import numpy as np\n"
-        "from motorlearn.arm import TwoLinkArm\n"
-        "from motorlearn.environment import OBJECTS, CurlField\n"
-        "from motorlearn.simulation import Plant\n"
-        "arm = TwoLinkArm(); pl = Plant(arm, OBJECTS[2].with_rest((0, 0.45)) + CurlField())\n"
-        "pl.reset(arm.inverse_kinematics([0.05, 0.42]), (0.5, -0.5))\n"
-        "for k in range(20): pl.step(np.array([1.0, -0.5]))\n"
-        "print(repr(pl.state.tolist()))\n"
-    )
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    )
-    nojit = np.array(eval(out.stdout.strip()))
+def test_the_compiled_step_is_rk4_of_the_coupled_equations_in_numpy():
+    """20 RK4 steps of the compiled plant against RK4 written here with numpy over the arm's
+    matrices: (I + JᵀMJ) θ̈ = τ − C θ̇ − Jᵀ (M J̇ θ̇ + B J θ̇ + K (p − p₀)) (eqs. 2.1, 3.1)."""
     from motorlearn.environment import OBJECTS
 
-    pl = Plant(ARM, OBJECTS[2].with_rest((0, 0.45)) + CurlField())
+    env = OBJECTS[2].with_rest((0, 0.45)) + CurlField()
+    M, B, K, rest = (np.asarray(m, dtype=float) for m in (env.M, env.B, env.K, env.rest))
+    tau = np.array([1.0, -0.5])
+
+    def accel(x):
+        q, w = x[:2], x[2:]
+        J, Jd = ARM.jacobian(q), ARM.jacobian_dot(q, w)
+        g = M @ (Jd @ w) + B @ (J @ w) + K @ (ARM.forward_kinematics(q) - rest)
+        A = ARM.inertia(q) + J.T @ M @ J
+        return np.concatenate([w, np.linalg.solve(A, tau - ARM.coriolis(q, w) @ w - J.T @ g)])
+
+    h = 1e-3
+    x = np.concatenate([Q0, [0.5, -0.5]])
+    pl = Plant(ARM, env, dt=h)
     pl.reset(Q0, (0.5, -0.5))
     for _ in range(20):
-        pl.step(np.array([1.0, -0.5]))
-    np.testing.assert_allclose(pl.state, nojit, rtol=1e-12, atol=1e-14)
+        k1 = accel(x)
+        k2 = accel(x + 0.5 * h * k1)
+        k3 = accel(x + 0.5 * h * k2)
+        k4 = accel(x + h * k3)
+        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        pl.step(tau)
+    np.testing.assert_allclose(pl.state, x, rtol=1e-12, atol=1e-14)
+    assert np.abs(pl.state - np.concatenate([Q0, [0.5, -0.5]])).max() > 1e-3
 
 
 def test_switching_the_environment_updates_the_physics():

@@ -375,5 +375,6 @@ class TwoLinkArm:
         return q, qd, qdd
 
 
-__all__ = ["ARM_PARAM_LAYOUT", "ArmParameters", "TwoLinkArm", "arm_terms", "arm_terms_entry",
+__all__ = ["ARM_PARAM_LAYOUT", "ArmParameters", "TwoLinkArm", "arm_coriolis", "arm_fk",
+           "arm_inertia", "arm_jacobian", "arm_jacobian_dot", "arm_terms", "arm_terms_entry",
            "ik_batch", "ik_entry", "joint_trajectory_kernel"]

@@ -47,8 +47,8 @@ from motorlearn.learning.compiled import (
     STEP_SIZE,
     STEP_TAU_PREV,
     STEP_X,
+    CompiledLearner,
 )
-from motorlearn.learning.compiled import CompiledLearner
 from motorlearn.learning.fel import FeedbackErrorLearning
 from motorlearn.learning.interface import InverseModel, Step
 from motorlearn.loop import kernel as _k

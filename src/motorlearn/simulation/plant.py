@@ -41,16 +41,16 @@ import numpy as np
 from motorlearn.arm.two_link import TwoLinkArm
 from motorlearn.environment.base import Environment
 from motorlearn.errors import PlantDiverged
-from motorlearn.simulation.integrators import METHODS
+from motorlearn.simulation._plant import clock_after as _clock_after
 from motorlearn.simulation._plant import (
     forward_dynamics_batch,
     inverse_dynamics_batch,
     plant_rollout,
 )
-from motorlearn.simulation._plant import clock_after as _clock_after
 from motorlearn.simulation._plant import py_coupled_dynamics as coupled_dynamics
 from motorlearn.simulation._plant import py_hand_measurements as hand_measurements
 from motorlearn.simulation._plant import py_plant_step as plant_step
+from motorlearn.simulation.integrators import METHODS
 from motorlearn.simulation.integrators import method_id as _method_id
 
 OUT_LAYOUT: tuple[str, ...] = ("p_x", "p_y", "v_x", "v_y", "a_x", "a_y", "F_x", "F_y")
