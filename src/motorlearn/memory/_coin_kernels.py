@@ -3,15 +3,16 @@ the particles on the first axis (P particles, K = max_contexts + 1 context slots
 the slot of a novel context).
 
 Each function is one equation of the model; ``tests/test_memory_coin.py`` checks each against a
-plain loop transcription. The Chinese-restaurant table counts are a numba kernel (the one loop
-that does not vectorise); everything else is NumPy over particles.
+plain loop transcription. The Chinese-restaurant table counts are a compiled kernel
+(``_crp.pyx``, the one loop that does not vectorise); everything else is NumPy over particles.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.special import log_ndtr, ndtri_exp
+
+from motorlearn.memory._crp import _crp_table_counts
 
 __all__ = [
     "crp_table_counts",
@@ -200,24 +201,3 @@ def global_transition_concentration(m_bar: np.ndarray, C: np.ndarray, gamma: flo
     open_slot = C < max_contexts
     post[np.flatnonzero(open_slot), C[open_slot]] = gamma
     return post
-
-
-@njit(cache=True)
-def _crp_table_counts(alpha, counts, u):
-    """Kernel of :func:`crp_table_counts`: consumes the uniforms ``u`` in order."""
-    A, B, C = counts.shape
-    out = np.zeros((A, B, C), dtype=np.int64)
-    pos = 0
-    for i in range(A):
-        for j in range(B):
-            for k in range(C):
-                n = counts[i, j, k]
-                if n > 0:
-                    a = alpha[i, j, k]
-                    m = 1
-                    for l in range(1, n):
-                        if u[pos] * (a + l) < a:
-                            m += 1
-                        pos += 1
-                    out[i, j, k] = m
-    return out

@@ -21,37 +21,13 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
-from numba import njit
 
+from motorlearn.memory._multi_rate import multi_rate_kernel
 from motorlearn.memory._params import Param, check_params
 from motorlearn.memory.paradigm import trial_sequence
 from motorlearn.memory.results import MemoryResult
 
 __all__ = ["SingleStateModel", "StateSpaceModel", "TwoStateModel", "multi_rate_kernel"]
-
-
-@njit(cache=True)
-def multi_rate_kernel(A, B, x0, f, channel, out_states, out_error):
-    """Run k parallel states over n trials; returns the motor output (n,) before each trial.
-
-    A, B (k,) retention and learning rates; x0 (k,) initial states; f (n,) perturbation;
-    channel (n,) bool; out_states (n, k) the states before each trial; out_error (n,) e_n.
-    """
-    k = A.shape[0]
-    n = f.shape[0]
-    x = x0.copy()
-    out = np.empty(n)
-    for i in range(n):
-        y = 0.0
-        for j in range(k):
-            out_states[i, j] = x[j]
-            y += x[j]
-        out[i] = y
-        e = 0.0 if channel[i] else f[i] - y
-        out_error[i] = e
-        for j in range(k):
-            x[j] = A[j] * x[j] + B[j] * e
-    return out
 
 
 class StateSpaceModel:

@@ -18,154 +18,38 @@ below the float64 range are safe. Notation, as in Rabiner:
 * β̂_t scaled by the same c_t, so γ_t = α̂_t β̂_t (smoothed posterior);
 * ξ_t(i, j) = α̂_t(i) a_ij b_{t+1}(j) β̂_{t+1}(j) / c_{t+1}.
 
-Kernels are plain numba functions; :class:`GaussianHMM` is a thin shell (spherical Gaussian
-emissions, one variance per state or one shared variance) used to validate the kernels
-against hmmlearn, and :func:`baum_welch_residuals` is the EM used by HMM-MOSAIC, where the
+The kernels are compiled (``_hmm.pyx``); :class:`GaussianHMM` is a thin shell (spherical
+Gaussian emissions, one variance per state or one shared variance) used to validate the
+kernels against hmmlearn, and :func:`baum_welch_residuals` is the EM used by HMM-MOSAIC, where the
 emission of state i at time t is a zero-mean Gaussian on module i's prediction error.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
 
-_LOG_2PI = math.log(2.0 * math.pi)
+from motorlearn.mosaic._hmm import (
+    forward_step,
+    hmm_backward,
+    hmm_expectations,
+    hmm_forward,
+    residual_log_emissions,
+    spherical_log_emissions,
+)
 
-
-# ----------------------------------------------------------------------------- kernels
-@njit(cache=True)
-def _logsumexp(v: np.ndarray) -> float:
-    m = -np.inf
-    for k in range(v.shape[0]):
-        if v[k] > m:
-            m = v[k]
-    if m == -np.inf:
-        return -np.inf
-    s = 0.0
-    for k in range(v.shape[0]):
-        s += math.exp(v[k] - m)
-    return m + math.log(s)
-
-
-@njit(cache=True)
-def forward_step(
-    log_alpha_prev: np.ndarray, log_b_t: np.ndarray, log_transmat: np.ndarray, out: np.ndarray
-) -> float:
-    """One step of the scaled forward recursion (online filtering).
-
-    ``out[i] = log α̂_t(i)`` with α̂_t(i) ∝ b_t(i) Σ_j α̂_{t-1}(j) a_ji; returns log c_t.
-    ``log_alpha_prev`` is the previous filtered log posterior (or log π for t = 1 with
-    ``log_transmat`` the identity in log space). ``out`` may not alias ``log_alpha_prev``.
-    """
-    n = log_b_t.shape[0]
-    tmp = np.empty(n)
-    for i in range(n):
-        for j in range(n):
-            tmp[j] = log_alpha_prev[j] + log_transmat[j, i]
-        out[i] = log_b_t[i] + _logsumexp(tmp)
-    log_c = _logsumexp(out)
-    for i in range(n):
-        out[i] -= log_c
-    return log_c
+__all__ = [
+    "GaussianHMM",
+    "baum_welch_residuals",
+    "forward_step",
+    "hmm_backward",
+    "hmm_expectations",
+    "hmm_forward",
+    "residual_log_emissions",
+    "spherical_log_emissions",
+]
 
 
-@njit(cache=True)
-def hmm_forward(
-    log_b: np.ndarray, log_startprob: np.ndarray, log_transmat: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Scaled forward pass. Returns (log α̂ (T, N), log c (T,)); Σ log c = log-likelihood."""
-    t_len, n = log_b.shape
-    log_alpha = np.empty((t_len, n))
-    log_c = np.empty(t_len)
-    for i in range(n):
-        log_alpha[0, i] = log_startprob[i] + log_b[0, i]
-    c0 = _logsumexp(log_alpha[0])
-    log_c[0] = c0
-    for i in range(n):
-        log_alpha[0, i] -= c0
-    for t in range(1, t_len):
-        log_c[t] = forward_step(log_alpha[t - 1], log_b[t], log_transmat, log_alpha[t])
-    return log_alpha, log_c
-
-
-@njit(cache=True)
-def hmm_backward(log_b: np.ndarray, log_transmat: np.ndarray, log_c: np.ndarray) -> np.ndarray:
-    """Scaled backward pass with the forward normalisers: log β̂ (T, N), β̂_T = 1."""
-    t_len, n = log_b.shape
-    log_beta = np.zeros((t_len, n))
-    tmp = np.empty(n)
-    for t in range(t_len - 2, -1, -1):
-        for i in range(n):
-            for j in range(n):
-                tmp[j] = log_transmat[i, j] + log_b[t + 1, j] + log_beta[t + 1, j]
-            log_beta[t, i] = _logsumexp(tmp) - log_c[t + 1]
-    return log_beta
-
-
-@njit(cache=True)
-def hmm_expectations(
-    log_b: np.ndarray, log_startprob: np.ndarray, log_transmat: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-    """E-step for one sequence: (γ (T, N), Σ_t ξ_t (N, N), log-likelihood, filtered α̂ (T, N))."""
-    t_len, n = log_b.shape
-    log_alpha, log_c = hmm_forward(log_b, log_startprob, log_transmat)
-    log_beta = hmm_backward(log_b, log_transmat, log_c)
-    gamma = np.empty((t_len, n))
-    for t in range(t_len):
-        s = 0.0
-        for i in range(n):
-            gamma[t, i] = math.exp(log_alpha[t, i] + log_beta[t, i])
-            s += gamma[t, i]
-        for i in range(n):  # exact in theory; renormalise against rounding
-            gamma[t, i] /= s
-    xi_sum = np.zeros((n, n))
-    for t in range(t_len - 1):
-        for i in range(n):
-            for j in range(n):
-                xi_sum[i, j] += math.exp(
-                    log_alpha[t, i]
-                    + log_transmat[i, j]
-                    + log_b[t + 1, j]
-                    + log_beta[t + 1, j]
-                    - log_c[t + 1]
-                )
-    loglik = 0.0
-    for t in range(t_len):
-        loglik += log_c[t]
-    return gamma, xi_sum, loglik, np.exp(log_alpha)
-
-
-@njit(cache=True)
-def spherical_log_emissions(x: np.ndarray, means: np.ndarray, variances: np.ndarray) -> np.ndarray:
-    """log N(x_t; μ_i, σ_i² I) for x (T, d), means (N, d), variances (N,): (T, N)."""
-    t_len, d = x.shape
-    n = means.shape[0]
-    out = np.empty((t_len, n))
-    for i in range(n):
-        norm = -0.5 * d * (_LOG_2PI + math.log(variances[i]))
-        for t in range(t_len):
-            s = 0.0
-            for k in range(d):
-                e = x[t, k] - means[i, k]
-                s += e * e
-            out[t, i] = norm - 0.5 * s / variances[i]
-    return out
-
-
-@njit(cache=True)
-def residual_log_emissions(sq_err: np.ndarray, dim: int, variance: float) -> np.ndarray:
-    """log N(e_i(t); 0, σ² I_dim) from squared prediction errors sq_err (T, N) = |e_i(t)|²."""
-    t_len, n = sq_err.shape
-    out = np.empty((t_len, n))
-    norm = -0.5 * dim * (_LOG_2PI + math.log(variance))
-    for t in range(t_len):
-        for i in range(n):
-            out[t, i] = norm - 0.5 * sq_err[t, i] / variance
-    return out
-
-
+# ----------------------------------------------------------------------------- helpers
 def _normalise_rows(counts: np.ndarray) -> np.ndarray:
     counts = np.maximum(counts, 0.0)
     s = counts.sum(axis=-1, keepdims=True)
