@@ -5,7 +5,7 @@ part in every prediction, so what is learned for one context is overwritten by t
 
 Learner: a two-hidden-layer perceptron trained by minibatch Adam (Kingma & Ba 2015) on the
 squared error with an L2 penalty, the algorithm of scikit-learn's ``MLPRegressor.partial_fit``
-(same loss, initialisation and Adam constants), compiled with numba: ``partial_fit`` costs
+(same loss, initialisation and Adam constants), compiled (``_global_network.pyx``): ``partial_fit`` costs
 ~1.5 ms per call in Python overhead, which at one update every 8 control steps would make the
 network 10× slower than the rest of the loop. Inputs and torques are normalised, (v − mid) /
 half-range, by the ranges given (Table 2's by default; `motorlearn compare` passes LWPR's). Samples arrive one per control step and are strongly correlated, so
@@ -17,13 +17,15 @@ rehearsal excludes. The per-step prediction is a compiled forward pass over the 
 current weights. :meth:`GlobalNetworkInverseModel.to_sklearn` returns an equivalent fitted
 ``MLPRegressor`` (a test checks that both predict the same).
 
-Compiled. Every step runs in two numba kernels, :func:`network_feedforward` and
-:func:`network_learn`, over arrays the class owns; the Python methods call the same kernels and
-the control loop calls them directly (:meth:`GlobalNetworkInverseModel.compiled_learner`). The
+Compiled. Every step runs in the learner's two functions of the C contract
+(``motorlearn/learning/contract.h``), over arrays the class owns; the Python methods call the
+same functions and the control loop calls them through their addresses
+(:meth:`GlobalNetworkInverseModel.compiled_learner`). The minibatch gradients' matrix products
+go through BLAS (SciPy's, as ``scipy.linalg.cython_blas`` exports it). The
 minibatch indices are drawn by the model's NumPy generator, one ``integers(0, n, batch_size)``
 call per Adam step as ever, but ahead of time: ``DRAWS_AHEAD`` steps at a time, with the buffer
 fill each future step will have (it depends only on the number of updates). When the queue is
-empty the learn kernel returns ``LEARN_GROW`` with nothing changed, and the loop's ``grow()``
+empty the learn function returns ``LEARN_GROW`` with nothing changed, and the loop's ``grow()``
 refills it.
 """
 
@@ -34,10 +36,13 @@ import math
 import warnings
 
 import numpy as np
-from numba import njit, types
 
-from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, CompiledLearner, step_row
+from motorlearn.learning.compiled import CompiledLearner, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
+from motorlearn.mosaic._global_network import NetworkKernels, mlp2_adam_step, mlp2_forward
+
+__all__ = ["DRAWS_AHEAD", "TABLE2_INPUT_RANGES", "TABLE2_OUTPUT_RANGES",
+           "GlobalNetworkInverseModel", "mlp2_adam_step", "mlp2_forward"]
 
 TABLE2_INPUT_RANGES = np.array(
     [[-0.25, 0.25], [0.0, 0.6], [-2.0, 2.0], [-2.0, 2.0], [-3.0, 3.0], [-3.0, 3.0],
@@ -48,120 +53,6 @@ TABLE2_OUTPUT_RANGES = np.array([[-10.0, 10.0], [-10.0, 10.0]])
 """Table 2: τ_shoulder, τ_elbow [N·m]."""
 
 
-@njit(cache=True)
-def mlp2_forward(z, w1, b1, w2, b2, w3, b3, activation, out):
-    """Two-hidden-layer perceptron: out = W3ᵀ g(W2ᵀ g(W1ᵀ z + b1) + b2) + b3, g = tanh (0) or
-    ReLU (1), scikit-learn's weight layout (n_in, n_out)."""
-    h1 = np.empty(w1.shape[1])
-    for j in range(w1.shape[1]):
-        s = b1[j]
-        for i in range(w1.shape[0]):
-            s += z[i] * w1[i, j]
-        h1[j] = math.tanh(s) if activation == 0 else max(s, 0.0)
-    h2 = np.empty(w2.shape[1])
-    for j in range(w2.shape[1]):
-        s = b2[j]
-        for i in range(w2.shape[0]):
-            s += h1[i] * w2[i, j]
-        h2[j] = math.tanh(s) if activation == 0 else max(s, 0.0)
-    for j in range(w3.shape[1]):
-        s = b3[j]
-        for i in range(w3.shape[0]):
-            s += h2[i] * w3[i, j]
-        out[j] = s
-
-
-@njit(cache=True)
-def _act(s, activation):
-    return math.tanh(s) if activation == 0 else max(s, 0.0)
-
-
-@njit(cache=True)
-def _dact(a, activation):
-    """Derivative of the activation expressed through its output a."""
-    return 1.0 - a * a if activation == 0 else (1.0 if a > 0.0 else 0.0)
-
-
-@njit(cache=True)
-def _adam(p, g, m1, m2, lr_t):
-    for i in range(p.shape[0]):
-        m1[i] = 0.9 * m1[i] + 0.1 * g[i]
-        m2[i] = 0.999 * m2[i] + 0.001 * g[i] * g[i]
-        p[i] -= lr_t * m1[i] / (math.sqrt(m2[i]) + 1e-8)
-
-
-@njit(cache=True)
-def mlp2_adam_step(z, y, w1, b1, w2, b2, w3, b3, m, v, t, lr, alpha, activation):
-    """One Adam step on the minibatch (z (B, 8), y (B, 2)), scikit-learn's ``MLPRegressor``
-    update: output deltas ŷ − y, gradients (aᵀδ + α W) / B (L2 on the weights only).
-    Parameters are updated in place; ``m`` and ``v`` (P,) hold the first and second Adam
-    moments of all P parameters in the order W1, b1, W2, b2, W3, b3 (row-major); t is the
-    1-based step count. β1 = 0.9, β2 = 0.999, ε = 1e-8 (Kingma & Ba 2015)."""
-    nb = z.shape[0]
-    n_in, h1n = w1.shape
-    h2n = w2.shape[1]
-    no = w3.shape[1]
-    a1 = np.empty((nb, h1n))
-    a2 = np.empty((nb, h2n))
-    d3 = np.empty((nb, no))
-    for n in range(nb):
-        for j in range(h1n):
-            s = b1[j]
-            for i in range(n_in):
-                s += z[n, i] * w1[i, j]
-            a1[n, j] = math.tanh(s) if activation == 0 else max(s, 0.0)
-        for j in range(h2n):
-            s = b2[j]
-            for i in range(h1n):
-                s += a1[n, i] * w2[i, j]
-            a2[n, j] = math.tanh(s) if activation == 0 else max(s, 0.0)
-        for j in range(no):
-            s = b3[j]
-            for i in range(h2n):
-                s += a2[n, i] * w3[i, j]
-            d3[n, j] = s - y[n, j]
-    d2 = np.zeros((nb, h2n))
-    d1 = np.zeros((nb, h1n))
-    for n in range(nb):
-        for i in range(h2n):
-            s = 0.0
-            for j in range(no):
-                s += d3[n, j] * w3[i, j]
-            a = a2[n, i]
-            d2[n, i] = s * ((1.0 - a * a) if activation == 0 else (1.0 if a > 0.0 else 0.0))
-        for i in range(h1n):
-            s = 0.0
-            for j in range(h2n):
-                s += d2[n, j] * w2[i, j]
-            a = a1[n, i]
-            d1[n, i] = s * ((1.0 - a * a) if activation == 0 else (1.0 if a > 0.0 else 0.0))
-    g_w1 = (np.ascontiguousarray(z.T) @ d1 + alpha * w1) / nb
-    g_b1 = d1.sum(axis=0) / nb
-    g_w2 = (np.ascontiguousarray(a1.T) @ d2 + alpha * w2) / nb
-    g_b2 = d2.sum(axis=0) / nb
-    g_w3 = (np.ascontiguousarray(a2.T) @ d3 + alpha * w3) / nb
-    g_b3 = d3.sum(axis=0) / nb
-    lr_t = lr * math.sqrt(1.0 - 0.999**t) / (1.0 - 0.9**t)
-    o = 0
-    k = w1.size
-    _adam(w1.reshape(k), g_w1.reshape(k), m[o:o + k], v[o:o + k], lr_t)
-    o += k
-    k = b1.size
-    _adam(b1, g_b1, m[o:o + k], v[o:o + k], lr_t)
-    o += k
-    k = w2.size
-    _adam(w2.reshape(k), g_w2.reshape(k), m[o:o + k], v[o:o + k], lr_t)
-    o += k
-    k = b2.size
-    _adam(b2, g_b2, m[o:o + k], v[o:o + k], lr_t)
-    o += k
-    k = w3.size
-    _adam(w3.reshape(k), g_w3.reshape(k), m[o:o + k], v[o:o + k], lr_t)
-    o += k
-    k = b3.size
-    _adam(b3, g_b3, m[o:o + k], v[o:o + k], lr_t)
-
-
 # --------------------------------------------------------------------------- compiled learner
 DRAWS_AHEAD = 64
 """Adam steps whose minibatch indices are drawn at a time."""
@@ -170,69 +61,11 @@ DRAWS_AHEAD = 64
 (G_N_BUF, G_HEAD, G_SINCE, G_N_UPDATES, G_ACT, G_BUFFER_SIZE, G_UPDATE_EVERY, G_BATCH,
  G_QUEUE_POS, G_QUEUE_LEN) = range(10)
 N_G = 10
-_f8_1 = types.float64[::1]
-_f8_2 = types.float64[:, ::1]
-# w1, b1, w2, b2, w3, b3, Adam m, v, FIFO z (buffer_size, 8), y (buffer_size, 2), index queue
-# (DRAWS_AHEAD, batch_size), minibatch scratch z (batch_size, 8), y (batch_size, 2), input
+# the arrays of the learner's state (:meth:`GlobalNetworkInverseModel.kernel_state`): w1, b1, w2,
+# b2, w3, b3, Adam m, v, FIFO z (buffer_size, 8), y (buffer_size, 2), index queue
+# (DRAWS_AHEAD, batch_size) int64, minibatch scratch z (batch_size, 8), y (batch_size, 2), input
 # mid, half-range, output mid, half-range, scratch z (8,), y (2,), (learning_rate, l2), ints
-NETWORK_STATE = types.Tuple((_f8_2, _f8_1, _f8_2, _f8_1, _f8_2, _f8_1, _f8_1, _f8_1, _f8_2, _f8_2,
-                             types.int64[:, ::1], _f8_2, _f8_2, _f8_1, _f8_1, _f8_1, _f8_1, _f8_1,
-                             _f8_1, _f8_1, types.int64[::1]))  # fmt: skip
-
-
-@njit(types.none(NETWORK_STATE, _f8_1, _f8_1, _f8_1), cache=True)
-def network_feedforward(state, step, out, diag):
-    """τ̂_FF(t) [N·m] for a Step in the compiled layout: the network on the normalised input
-    (0 before the first Adam step: the untrained network contributes no torque)."""
-    (w1, b1, w2, b2, w3, b3, _m, _v, _zbuf, _ybuf, _queue, _zb, _yb, in_mid, in_half, out_mid,
-     out_half, z, y, _fpar, ipar) = state
-    for i in range(8):
-        z[i] = (step[i] - in_mid[i]) / in_half[i]
-    if ipar[G_N_UPDATES] == 0:
-        y[0] = 0.0
-        y[1] = 0.0
-    else:
-        mlp2_forward(z, w1, b1, w2, b2, w3, b3, ipar[G_ACT], y)
-    for j in range(2):
-        out[j] = y[j] * out_half[j] + out_mid[j]
-
-
-@njit(cache=True)
-def network_needs_draws(ipar):
-    """True when the next learning step makes an Adam step and the index queue is empty."""
-    n_buf = min(ipar[G_N_BUF] + 1, ipar[G_BUFFER_SIZE])
-    due = ipar[G_SINCE] + 1 >= ipar[G_UPDATE_EVERY] and n_buf >= ipar[G_BATCH]
-    return due and ipar[G_QUEUE_POS] >= ipar[G_QUEUE_LEN]
-
-
-@njit(types.int64(NETWORK_STATE, _f8_1, _f8_1), cache=True)
-def network_learn(state, step, target):
-    """Buffer (x(t-1), τ̂_FF(t-1) + τ_FB(t)) normalised; every ``update_every`` calls one Adam
-    step on the minibatch of the next queued indices. LEARN_GROW (nothing changed) when the
-    queue must be refilled first."""
-    (w1, b1, w2, b2, w3, b3, m, v, zbuf, ybuf, queue, zb, yb, in_mid, in_half, out_mid,
-     out_half, _z, _y, fpar, ipar) = state
-    if network_needs_draws(ipar):
-        return LEARN_GROW
-    i = ipar[G_HEAD]
-    for k in range(8):
-        zbuf[i, k] = (step[k] - in_mid[k]) / in_half[k]
-    for k in range(2):
-        ybuf[i, k] = (target[k] - out_mid[k]) / out_half[k]
-    ipar[G_HEAD] = (i + 1) % ipar[G_BUFFER_SIZE]
-    ipar[G_N_BUF] = min(ipar[G_N_BUF] + 1, ipar[G_BUFFER_SIZE])
-    ipar[G_SINCE] += 1
-    if ipar[G_SINCE] >= ipar[G_UPDATE_EVERY] and ipar[G_N_BUF] >= ipar[G_BATCH]:
-        ipar[G_SINCE] = 0
-        row = queue[ipar[G_QUEUE_POS]]
-        ipar[G_QUEUE_POS] += 1
-        for r in range(row.shape[0]):
-            zb[r, :] = zbuf[row[r], :]
-            yb[r, :] = ybuf[row[r], :]
-        ipar[G_N_UPDATES] += 1
-        mlp2_adam_step(zb, yb, w1, b1, w2, b2, w3, b3, m, v, ipar[G_N_UPDATES], fpar[0],
-                       fpar[1], ipar[G_ACT])
-    return LEARN_OK
+# (int64, the G_* layout above, which _global_network.pyx repeats)
 
 
 class GlobalNetworkInverseModel(InverseModelBase):
@@ -330,6 +163,7 @@ class GlobalNetworkInverseModel(InverseModelBase):
         self._row = np.zeros(15)
         self._ff = np.zeros(2)
         self._act_id = int(self._ipar[G_ACT])
+        self._kernels_cache: NetworkKernels | None = None
 
     @property
     def n_updates(self) -> int:
@@ -345,26 +179,35 @@ class GlobalNetworkInverseModel(InverseModelBase):
         untrained network contributes no torque, like an empty LWPR)."""
         if self.n_updates == 0:
             return np.zeros(2)
-        w1, b1, w2, b2, w3, b3 = self.weights
-        mlp2_forward(z, w1, b1, w2, b2, w3, b3, self._act_id, self._out)
+        self._kernels().forward(np.ascontiguousarray(z, dtype=np.float64), self._out)
         return self._out.copy()
 
     def kernel_state(self) -> tuple:
-        """The arrays of :func:`network_feedforward` and :func:`network_learn` (the layout
-        beside them); this model's own, updated in place."""
+        """The arrays of the compiled learner's state (the layout beside ``N_G``); this model's
+        own, updated in place."""
         return (*self.weights, self._m, self._v, self._zbuf, self._ybuf, self._queue, self._zb,
                 self._yb, self._in_mid, self._in_half, self._out_mid, self._out_half, self._z,
                 self._out, self._fpar, self._ipar)
 
+    def _kernels(self) -> NetworkKernels:
+        """The compiled functions' state over :meth:`kernel_state` (rebuilt if an array was
+        replaced)."""
+        state = self.kernel_state()
+        k = self._kernels_cache
+        if k is None or any(a is not b for a, b in zip(state, k.arrays, strict=True)):
+            k = self._kernels_cache = NetworkKernels(*state)
+        return k
+
     def compiled_learner(self) -> CompiledLearner:
-        """This model's kernels for the control loop's compiled path
-        (:mod:`motorlearn.learning.compiled`); ``grow`` refills the index queue."""
+        """This model's two functions of the C contract (:mod:`motorlearn.learning.compiled`),
+        the ones :meth:`feedforward` and :meth:`learn` call; ``grow`` refills the index
+        queue."""
 
-        def grow() -> tuple:
+        def grow() -> CompiledLearner:
             self._draw_indices()
-            return self.kernel_state()
+            return self.compiled_learner()
 
-        return CompiledLearner(network_feedforward, network_learn, self.kernel_state(), grow)
+        return self._kernels().handle(grow)
 
     def _draw_indices(self) -> None:
         """The minibatch indices of the next DRAWS_AHEAD Adam steps, each drawn as
@@ -384,16 +227,16 @@ class GlobalNetworkInverseModel(InverseModelBase):
 
     def feedforward(self, step: Step) -> np.ndarray:
         """τ̂_FF(t) [N·m]."""
-        network_feedforward(self.kernel_state(), step_row(step, self._row), self._ff, _NO_DIAG)
+        self._kernels().feedforward(step_row(step, self._row), self._ff)
         return self._ff.copy()
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """Buffer (x(t-1), τ̂_FF(t-1) + τ_FB(t)); one Adam step every ``update_every`` calls
         on a minibatch drawn from the buffer."""
-        if network_needs_draws(self._ipar):
+        k = self._kernels()
+        if k.needs_draws():
             self._draw_indices()
-        network_learn(self.kernel_state(), step_row(step, self._row),
-                      np.ascontiguousarray(target, dtype=np.float64))
+        k.learn(step_row(step, self._row), np.ascontiguousarray(target, dtype=np.float64))
 
     def fit_minibatch(self, z: np.ndarray, y: np.ndarray) -> None:
         """One Adam step on normalised arrays z (B, 8), y (B, 2) (for tests and offline use)."""
@@ -430,5 +273,3 @@ class GlobalNetworkInverseModel(InverseModelBase):
             "update_every": self.update_every, "n_parameters": self.size(),
         }  # fmt: skip
 
-
-_NO_DIAG = np.zeros(0)
