@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from motorlearn.arm import TwoLinkArm
-from motorlearn.arm.two_link import ARM_KERNELS
 from motorlearn.control import JointPD
 from motorlearn.environment import MassSpringDamper
 from motorlearn.experiments.metrics import object_nmse
@@ -77,14 +76,14 @@ def test_features_reproduce_the_plant_inverse_dynamics():
     for _ in range(5):
         q = np.array([rng.uniform(0.3, 1.2), rng.uniform(0.8, 2.0)])
         qd, qdd = rng.normal(0, 1, 2), rng.normal(0, 5, 2)
-        dynamic_features(ARM_KERNELS, ARM.params_array(), q[0], q[1], qd[0], qd[1], qdd[0], qdd[1], phi)
+        dynamic_features(ARM.params_array(), q[0], q[1], qd[0], qd[1], qdd[0], qdd[1], phi)
         np.testing.assert_allclose(phi @ w, plant.inverse_dynamics(q, qd, qdd), rtol=1e-9,
                                    atol=1e-9)
 
 
 def test_desired_features_refuse_unreachable_positions():
     phi = np.ones((2, N_FEATURES))
-    assert not desired_features(ARM_KERNELS, ARM.params_array(), 1,
+    assert not desired_features(ARM.params_array(), 1,
                                 np.array([5.0, 5, 0, 0, 0, 0, 0, 0]), phi)
     assert np.all(phi == 0)
 

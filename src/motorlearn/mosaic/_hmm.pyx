@@ -160,10 +160,16 @@ def hmm_expectations(log_b, log_startprob, log_transmat):
     _expectations(lb, lt, log_alpha, log_beta, log_c, gamma, xi_sum)
     cdef double loglik = 0.0
     cdef const double[::1] lc = log_c
-    cdef Py_ssize_t t
+    cdef const double[:, ::1] la = log_alpha
+    alpha = np.empty((t_len, n))
+    cdef double[:, ::1] av = alpha
+    cdef Py_ssize_t t, i
     for t in range(t_len):
         loglik += lc[t]
-    return gamma, xi_sum, loglik, np.exp(log_alpha)
+    for t in range(t_len):  # C's exp, element by element
+        for i in range(n):
+            av[t, i] = exp(la[t, i])
+    return gamma, xi_sum, loglik, alpha
 
 
 def spherical_log_emissions(x, means, variances):

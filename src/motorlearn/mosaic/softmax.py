@@ -33,16 +33,16 @@ opposite relative perturbations ±``revive_spread`` of the object terms and a fr
 covariance (split-and-merge EM, Ueda et al. 2000). This keeps the number of modules fixed —
 it only recycles an unused one. Off by default (the plain algorithm).
 
-Compiled. Every step runs in two numba kernels, :func:`mosaic_step_feedforward` and
-:func:`mosaic_step_learn`, over arrays the class owns (:meth:`SoftmaxMOSAIC.kernel_state`); the
-Python methods :meth:`~SoftmaxMOSAIC.feedforward` and :meth:`~SoftmaxMOSAIC.learn` call the
-same kernels, and the control loop calls them directly
-(:meth:`~SoftmaxMOSAIC.compiled_learner`), so both paths do the same arithmetic. What needs
-Python — the dead-module check every ``revive_window`` transitions (a random split) and
-HMM-MOSAIC's Baum-Welch every ``em_window`` errors — is a service: the learn kernel returns
-``LEARN_GROW`` before changing anything, the loop calls the learner's ``grow()``, which runs that
-part of the update in Python (:meth:`SoftmaxMOSAIC.prepare_learn`), and the kernel then
-completes the update.
+Compiled. Every step runs in the learner's two functions of the C contract
+(``motorlearn/learning/contract.h``, in ``_softmax.pyx``), over arrays the class owns
+(:meth:`SoftmaxMOSAIC.kernel_state`); the Python methods :meth:`~SoftmaxMOSAIC.feedforward` and
+:meth:`~SoftmaxMOSAIC.learn` call the same functions, and the control loop calls them through
+their addresses (:meth:`~SoftmaxMOSAIC.compiled_learner`), so both paths do the same
+arithmetic. What needs Python — the dead-module check every ``revive_window`` transitions (a
+random split) and HMM-MOSAIC's Baum-Welch every ``em_window`` errors — is a service: the learn
+function returns ``LEARN_GROW`` before changing anything, the loop calls the learner's
+``grow()``, which runs that part of the update in Python (:meth:`SoftmaxMOSAIC.prepare_learn`),
+and the learn function then completes the update.
 """
 
 from __future__ import annotations
@@ -50,211 +50,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
 
-from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, CompiledLearner, step_row
+from motorlearn.learning.compiled import CompiledLearner, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
-from motorlearn.mosaic.modules import (
-    MODULE_KERNELS,
-    MODULE_KERNELS_TYPE,
-    N_FEATURES,
-    LinearModules,
-    arm_base_parameters,
-)
-
-
-@njit(cache=True)
-def mosaic_feedforward(
-    mk, par, elbow_sign, x, q, qd, tau_prev, dt, has_prev, q_prev, qd_prev,
-    theta_f, theta_i, use_hmm, log_transmat, kappa, sigma2,
-    lam, sq_err, phi_act, phi_d, u, tau_out,
-):  # fmt: skip
-    """One MOSAIC step: forward errors, prior, responsibilities λ (in place), module commands
-    u (N, 2) and the blended command tau_out (2,). Returns True when a transition was observed
-    (has_prev) and sq_err / phi_act are valid. ``mk`` is the modules' entry points
-    (:data:`~motorlearn.mosaic.modules.MODULE_KERNELS`, first-class functions)."""
-    n = theta_f.shape[0]
-    forward_errors = mk[0][0]
-    desired_features = mk[1][0]
-    module_outputs = mk[2][0]
-    arm = mk[4]
-    log_prior = np.empty(n)
-    if use_hmm:
-        # predicted state distribution: Σ_j α_{t-1}(j) a_ji   (lam holds α_{t-1})
-        tmp = np.empty(n)
-        for i in range(n):
-            m = -np.inf
-            for j in range(n):
-                tmp[j] = math.log(lam[j]) + log_transmat[j, i] if lam[j] > 0 else -np.inf
-                if tmp[j] > m:
-                    m = tmp[j]
-            s = 0.0
-            for j in range(n):
-                s += math.exp(tmp[j] - m)
-            log_prior[i] = m + math.log(s)
-    else:
-        for i in range(n):
-            pi = (1.0 - kappa) * lam[i] + kappa / n
-            log_prior[i] = math.log(pi) if pi > 0 else -np.inf
-    observed = False
-    if has_prev:
-        forward_errors(arm, par, q_prev, qd_prev, q, qd, tau_prev, dt, theta_f, sq_err, phi_act)
-        observed = True
-        for i in range(n):
-            log_prior[i] -= 0.5 * sq_err[i] / sigma2
-    m = -np.inf
-    for i in range(n):
-        if log_prior[i] > m:
-            m = log_prior[i]
-    if m == -np.inf:  # every module infinitely wrong: fall back to a uniform responsibility
-        for i in range(n):
-            lam[i] = 1.0 / n
-    else:
-        s = 0.0
-        for i in range(n):
-            lam[i] = math.exp(log_prior[i] - m)
-            s += lam[i]
-        for i in range(n):
-            lam[i] /= s
-    desired_features(arm, par, elbow_sign, x, phi_d)
-    module_outputs(theta_i, phi_d, u)
-    tau_out[0] = 0.0
-    tau_out[1] = 0.0
-    for i in range(n):
-        tau_out[0] += lam[i] * u[i, 0]
-        tau_out[1] += lam[i] * u[i, 1]
-    return observed
-
-
-@njit(cache=True)
-def mosaic_learn(
-    mk, par, elbow_sign, x, target, lam, fwd_pending, phi_act, tau_act,
-    theta_f, cov_f, theta_i, cov_i, forget_f, forget_i, max_trace, phi_d,
-):  # fmt: skip
-    """Responsibility-weighted learning of every module: forward models on the pending
-    transition (Φ_act, τ) if ``fwd_pending``, inverse models towards the FEL target (eq. 2.5)
-    on the desired features of ``x``; ``mk`` as in :func:`mosaic_feedforward`."""
-    n = theta_f.shape[0]
-    desired_features = mk[1][0]
-    weighted_rls_update = mk[3][0]
-    if fwd_pending:
-        for i in range(n):
-            weighted_rls_update(theta_f[i], cov_f[i], phi_act, tau_act, lam[i], forget_f,
-                                max_trace)
-    if desired_features(mk[4], par, elbow_sign, x, phi_d):
-        for i in range(n):
-            weighted_rls_update(theta_i[i], cov_i[i], phi_d, target, lam[i], forget_i,
-                                max_trace)
-
+from motorlearn.mosaic._softmax import MosaicKernels
+from motorlearn.mosaic.modules import N_FEATURES, LinearModules, arm_base_parameters
 
 # --------------------------------------------------------------------------- compiled learner
-# kernel state (:meth:`SoftmaxMOSAIC.kernel_state`): par (10,), theta_f (N, 17), cov_f
+# the learner's state (:meth:`SoftmaxMOSAIC.kernel_state`; ``_softmax.pyx`` repeats the F_* and
+# I_* layouts): par (10,), theta_f (N, 17), cov_f
 # (N, 17, 17), theta_i, cov_i, log_transmat (N, N), λ (N,), sq_err (N,), Φ_act (2, 17), Φ_d,
 # module commands (N, 2), τ̂_FF (2,), q_prev (2,), q̇_prev (2,), τ_act (2,), Φ scratch, the
 # float parameters (F_*), the integer flags and counters (I_*), the lifetime responsibility
 # mass (N,), the window's weighted errors (N,), HMM-MOSAIC's errors since the last learn
-# (em_window, N) and its Baum-Welch window (em_window, N) (0 rows for soft-max MOSAIC), and the
-# modules' entry points (MODULE_KERNELS, first-class functions)
+# (em_window, N) and its Baum-Welch window (em_window, N) (0 rows for soft-max MOSAIC)
 F_KAPPA, F_SIGMA2, F_SIGMA_RATE, F_SIGMA_MIN2, F_FORGET_F, F_FORGET_I, F_MAX_TRACE = range(7)
 N_F = 7
 (I_ELBOW, I_USE_HMM, I_SIGMA_ONLINE, I_HAS_PREV, I_FWD_PENDING, I_FWD_VALID, I_REVIVE_WINDOW,
  I_N_SEEN, I_NEXT_CHECK, I_N_RECENT, I_N_BUFFERED, I_EM_WINDOW, I_PREPARED) = range(13)
 N_I = 13
-
-_f8_1 = types.float64[::1]
-_f8_2 = types.float64[:, ::1]
-_f8_3 = types.float64[:, :, ::1]
-MOSAIC_STATE = types.Tuple((_f8_1, _f8_2, _f8_3, _f8_2, _f8_3, _f8_2, _f8_1, _f8_1, _f8_2, _f8_2,
-                            _f8_2, _f8_1, _f8_1, _f8_1, _f8_1, _f8_2, _f8_1, types.int64[::1],
-                            _f8_1, _f8_1, _f8_2, _f8_2, MODULE_KERNELS_TYPE))  # fmt: skip
-
-
-@njit(types.none(MOSAIC_STATE, _f8_1, _f8_1, _f8_1), cache=True)
-def mosaic_step_feedforward(state, step, out, diag):
-    """τ̂_FF(t) = Σ λ_i τ̂_i [N·m] into ``out`` and λ into ``diag``, for a Step in the compiled
-    layout (:mod:`motorlearn.learning.compiled`): the forward errors of the last interval, the
-    responsibilities, the transition to learn from; HMM-MOSAIC also keeps the errors for
-    Baum-Welch."""
-    (par, theta_f, _cov_f, theta_i, _cov_i, log_transmat, lam, sq_err, phi_act, phi_d, u, tau,
-     q_prev, qd_prev, tau_act, _phi_tmp, fpar, ipar, _mass, _werr, recent, _buffer, mk) = state
-    observed = mosaic_feedforward(
-        mk, par, ipar[I_ELBOW], step[0:8], step[8:10], step[10:12], step[12:14], step[14],
-        ipar[I_HAS_PREV] != 0, q_prev, qd_prev, theta_f, theta_i, ipar[I_USE_HMM] != 0,
-        log_transmat, fpar[F_KAPPA], fpar[F_SIGMA2], lam, sq_err, phi_act, phi_d, u, tau,
-    )  # fmt: skip
-    if observed:
-        tau_act[0] = step[12]
-        tau_act[1] = step[13]
-        ipar[I_FWD_PENDING] = 1
-        valid = 1
-        for i in range(sq_err.shape[0]):
-            if not math.isfinite(sq_err[i]):
-                valid = 0
-        ipar[I_FWD_VALID] = valid
-    if ipar[I_USE_HMM] != 0 and ipar[I_FWD_PENDING] != 0 and ipar[I_FWD_VALID] != 0:
-        if ipar[I_N_RECENT] == ipar[I_EM_WINDOW]:  # only evaluations run this long unlearned
-            ipar[I_N_RECENT] = 0
-        recent[ipar[I_N_RECENT], :] = sq_err
-        ipar[I_N_RECENT] += 1
-    q_prev[0] = step[8]
-    q_prev[1] = step[9]
-    qd_prev[0] = step[10]
-    qd_prev[1] = step[11]
-    ipar[I_HAS_PREV] = 1
-    out[0] = tau[0]
-    out[1] = tau[1]
-    for i in range(lam.shape[0]):
-        diag[i] = lam[i]
-
-
-@njit(cache=True)
-def mosaic_needs_python(ipar):
-    """True when the next update must run a part in Python first
-    (:meth:`SoftmaxMOSAIC.prepare_learn`): HMM-MOSAIC's Baum-Welch window fills up, or the
-    dead-module check is due."""
-    if ipar[I_USE_HMM] != 0 and ipar[I_N_BUFFERED] + ipar[I_N_RECENT] >= ipar[I_EM_WINDOW]:
-        return True
-    pending = ipar[I_FWD_PENDING] != 0 and ipar[I_FWD_VALID] != 0
-    return (pending and ipar[I_REVIVE_WINDOW] > 0
-            and ipar[I_N_SEEN] + 1 >= ipar[I_NEXT_CHECK])
-
-
-@njit(types.int64(MOSAIC_STATE, _f8_1, _f8_1), cache=True)
-def mosaic_step_learn(state, step, target):
-    """One update on Step t-1 (compiled layout) towards the FEL target (eq. 2.5) [N·m]:
-    HMM-MOSAIC's errors into the Baum-Welch window, the bookkeeping of the learned transition
-    (lifetime responsibility, online σ²), then every module in proportion to its
-    responsibility. Returns LEARN_GROW, with nothing changed, when a part must run in Python
-    first (:func:`mosaic_needs_python`), else LEARN_OK."""
-    (par, theta_f, cov_f, theta_i, cov_i, _log_transmat, lam, sq_err, phi_act, _phi_d, _u,
-     _tau, _q_prev, _qd_prev, tau_act, phi_tmp, fpar, ipar, mass, werr, recent, buffer,
-     mk) = state
-    pending = ipar[I_FWD_PENDING] != 0 and ipar[I_FWD_VALID] != 0
-    if ipar[I_PREPARED] == 0:
-        if mosaic_needs_python(ipar):
-            return LEARN_GROW
-        if ipar[I_USE_HMM] != 0:  # the window does not fill up here (mosaic_needs_python)
-            for k in range(ipar[I_N_RECENT]):
-                buffer[ipar[I_N_BUFFERED], :] = recent[k, :]
-                ipar[I_N_BUFFERED] += 1
-            ipar[I_N_RECENT] = 0
-        if pending:
-            if ipar[I_REVIVE_WINDOW] > 0:  # no check is due here (mosaic_needs_python)
-                for i in range(lam.shape[0]):
-                    mass[i] += lam[i]
-                    werr[i] += lam[i] * sq_err[i]
-                ipar[I_N_SEEN] += 1
-            if ipar[I_SIGMA_ONLINE] != 0:
-                e2 = np.dot(lam, sq_err) / 2.0  # BLAS ddot, as NumPy's (the same rounding)
-                s2 = (1.0 - fpar[F_SIGMA_RATE]) * fpar[F_SIGMA2] + fpar[F_SIGMA_RATE] * e2
-                fpar[F_SIGMA2] = fpar[F_SIGMA_MIN2] if fpar[F_SIGMA_MIN2] > s2 else s2
-    ipar[I_PREPARED] = 0
-    mosaic_learn(
-        mk, par, ipar[I_ELBOW], step[0:8], target, lam, pending, phi_act, tau_act, theta_f, cov_f,
-        theta_i, cov_i, fpar[F_FORGET_F], fpar[F_FORGET_I], fpar[F_MAX_TRACE], phi_tmp,
-    )  # fmt: skip
-    ipar[I_FWD_PENDING] = 0
-    return LEARN_OK
 
 
 def _arm_arrays(arm: object) -> tuple[np.ndarray, int]:
@@ -343,6 +157,7 @@ class SoftmaxMOSAIC(InverseModelBase):
             raise ValueError(f"revive_spread must be in [0, 1), got {revive_spread!r}")
         self._fpar = np.zeros(N_F)
         self._ipar = np.zeros(N_I, dtype=np.int64)
+        self._kernels_cache: MosaicKernels | None = None
         rng = np.random.default_rng(seed)
         self._rng = rng
         self._prior_var_forward = float(module_kwargs.get("prior_var_forward", 1.0))
@@ -430,43 +245,50 @@ class SoftmaxMOSAIC(InverseModelBase):
         self._fwd_valid = False
 
     def kernel_state(self) -> tuple:
-        """The arrays of :func:`mosaic_step_feedforward` and :func:`mosaic_step_learn` (see
-        the layout beside them); they are this model's own, updated in place."""
+        """The arrays of the compiled learner's state (see the layout beside ``N_F``); they are
+        this model's own, updated in place."""
         m = self.modules
         return (m.par, m.theta_f, m.cov_f, m.theta_i, m.cov_i, self._log_transmat,
                 self.responsibilities, self.sq_err, self._phi_act, self._phi_d,
                 self.module_commands, self._tau, self._q_prev, self._qd_prev, self._tau_act,
                 self._phi_tmp, self._fpar, self._ipar, self._mass, self._werr, self._recent,
-                self._buffer, MODULE_KERNELS)
+                self._buffer)
+
+    def _kernels(self) -> MosaicKernels:
+        """The compiled functions' state over :meth:`kernel_state` (rebuilt if an array was
+        replaced)."""
+        state = self.kernel_state()
+        k = self._kernels_cache
+        if k is None or any(a is not b for a, b in zip(state, k.arrays, strict=True)):
+            k = self._kernels_cache = MosaicKernels(*state)
+        return k
 
     def compiled_learner(self) -> CompiledLearner:
-        """This model's kernels for the control loop's compiled path
-        (:mod:`motorlearn.learning.compiled`): the kernels :meth:`feedforward` and
-        :meth:`learn` call; ``grow`` runs :meth:`prepare_learn`."""
+        """This model's two functions of the C contract (:mod:`motorlearn.learning.compiled`),
+        the ones :meth:`feedforward` and :meth:`learn` call; ``grow`` runs
+        :meth:`prepare_learn`."""
 
-        def grow() -> tuple:
+        def grow() -> CompiledLearner:
             self.prepare_learn()
-            return self.kernel_state()
+            return self.compiled_learner()
 
-        return CompiledLearner(mosaic_step_feedforward, mosaic_step_learn, self.kernel_state(),
-                               grow)
+        return self._kernels().handle(grow)
 
     def feedforward(self, step: Step) -> np.ndarray:
         """τ̂_FF(t) = Σ λ_i τ̂_i [N·m]; updates the responsibilities from the forward errors."""
-        mosaic_step_feedforward(self.kernel_state(), step_row(step, self._row), self._ff_out,
-                                self._diag)
+        self._kernels().feedforward(step_row(step, self._row), self._ff_out, self._diag)
         return self._ff_out.copy()
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """Every module learns in proportion to its current responsibility."""
-        if mosaic_needs_python(self._ipar):
+        if self._kernels().needs_python():
             self.prepare_learn()
-        mosaic_step_learn(self.kernel_state(), step_row(step, self._row),
-                          np.ascontiguousarray(target, dtype=np.float64))
+        self._kernels().learn(step_row(step, self._row),
+                              np.ascontiguousarray(target, dtype=np.float64))
 
     def prepare_learn(self) -> None:
         """The part of the next update that runs in Python (the dead-module check and what
-        leads to it); the learn kernel then completes the update."""
+        leads to it); the learn function then completes the update."""
         if self._fwd_pending and self._fwd_valid:
             self._observe_errors(self.sq_err)
         self._ipar[I_PREPARED] = 1
