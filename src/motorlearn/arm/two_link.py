@@ -58,29 +58,6 @@ ARM_PARAM_LAYOUT: tuple[str, ...] = (
 """Order of the entries of the (10,) float64 parameter array the kernels take."""
 
 
-arm_terms_entry = arm_terms
-"""Every term of eq. 2.1 at one state (:func:`arm_terms`); compiled code cimports the C
-function ``arm_terms`` from ``motorlearn.arm._kernels`` instead."""
-
-
-def ik_entry(par: np.ndarray, p: np.ndarray, elbow_sign: float) -> np.ndarray:
-    """:func:`ik_batch`: inverse kinematics (N, 2) [rad] of p (N, 2) [m], NaN rows unreachable."""
-    return ik_batch(par, p, elbow_sign)
-
-
-_NUMBA_ENTRIES = ("ARM_KERNELS", "ARM_KERNELS_TYPE")
-
-
-def __getattr__(name: str) -> Any:
-    """The arm's numba first-class entry points, for the kernels still written in numba
-    (``motorlearn.arm._numba_entries``)."""
-    if name in _NUMBA_ENTRIES:
-        from motorlearn.arm import _numba_entries
-
-        return getattr(_numba_entries, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 # ----------------------------------------------------------------------------------------------
 # Public classes
 # ----------------------------------------------------------------------------------------------
@@ -376,5 +353,5 @@ class TwoLinkArm:
 
 
 __all__ = ["ARM_PARAM_LAYOUT", "ArmParameters", "TwoLinkArm", "arm_coriolis", "arm_fk",
-           "arm_inertia", "arm_jacobian", "arm_jacobian_dot", "arm_terms", "arm_terms_entry",
-           "ik_batch", "ik_entry", "joint_trajectory_kernel"]
+           "arm_inertia", "arm_jacobian", "arm_jacobian_dot", "arm_terms", "ik_batch",
+           "joint_trajectory_kernel"]

@@ -5,7 +5,7 @@ knows nothing of the arm beyond what one :class:`Step` tells it. LWPR (the
 paper's architecture), soft-max MOSAIC, HMM-MOSAIC and the global network all
 implement :class:`InverseModel`, and the loop drives them identically. A model may
 also offer ``compiled_learner()`` (:mod:`motorlearn.learning.compiled`): the same two
-calls as numba kernels, which the loop then runs in its compiled path.
+calls as C functions, which the loop then calls without the GIL.
 
 Timing, as in feedback-error learning (Lonini et al. 2009, eq. 2.5): at step t
 the loop builds ``Step`` t, asks ``feedforward(step_t)`` for τ̂_FF(t), applies

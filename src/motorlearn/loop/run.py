@@ -224,11 +224,14 @@ def run_movement(
     python_learner = None
     if model is not None:
         compiled = model.compiled_learner() if compiled_ok and hasattr(model, "compiled_learner") else None
-        if compiled is not None and _addresses(compiled):
-            handle = compiled
-        else:
+        if compiled is None:
             handle = _k.python_learner_handle(model, k)
             python_learner = handle.owner
+        elif _addresses(compiled):
+            handle = compiled
+        else:
+            raise TypeError(f"model: compiled_learner() returned {compiled!r}, not a "
+                            "CompiledLearner of integer addresses")
 
     state = np.ascontiguousarray(plant.state, dtype=float)
     meas = np.concatenate([plant.hand_position, plant.hand_velocity,
@@ -290,8 +293,7 @@ def run_movement(
 
 
 def _addresses(handle: Any) -> bool:
-    """Whether ``handle`` is a CompiledLearner whose functions and state are addresses (ints);
-    a learner offering anything else runs through its Python methods."""
+    """Whether ``handle`` is a CompiledLearner whose functions and state are addresses (ints)."""
     return (isinstance(handle, CompiledLearner)
             and all(isinstance(a, int) and not isinstance(a, bool)
                     for a in (handle.feedforward, handle.learn, handle.state)))
