@@ -328,6 +328,16 @@ int lms_learn(void *state, const double *step, const double *target) {
     s[COUNT] += 1.0;
     return ML_OK;
 }
+
+extern int PyGILState_Check(void);
+
+/* PD alone but for a diagnostic: whether the loop holds the GIL while calling it */
+int gil_feedforward(void *state, const double *step, double *out, double *diag) {
+    out[0] = 0.0;
+    out[1] = 0.0;
+    diag[0] = PyGILState_Check();
+    return ML_OK;
+}
 """
 
 
@@ -459,3 +469,43 @@ def test_a_sample_the_compiled_learner_refuses_is_replayed_through_its_python_le
         run_movement(plant, tr, pd, c, learn=True)
     assert c.state[20] == 56
     np.testing.assert_allclose(plant.hand_position, tr.position[0], atol=1e-12)
+
+
+class GilProbe(InverseModelBase):
+    """τ̂_FF = 0 from C; its diagnostic says whether the GIL was held at each call."""
+
+    def __init__(self, lib) -> None:
+        self.lib = lib
+
+    def compiled_learner(self):
+        import ctypes
+
+        from motorlearn.learning.compiled import CompiledLearner
+
+        return CompiledLearner(ctypes.cast(self.lib.gil_feedforward, ctypes.c_void_p).value,
+                               ctypes.cast(self.lib.lms_learn, ctypes.c_void_p).value, 0, None)
+
+    def size(self) -> int:
+        return 0
+
+    def diagnostics(self) -> np.ndarray:
+        return np.array([-1.0])
+
+
+def test_a_compiled_learner_is_called_without_the_gil(setup, lms_library):
+    arm, tr, pd = setup
+    rec = run_movement(Plant(arm, NullField()), tr, pd, GilProbe(lms_library))
+    np.testing.assert_array_equal(rec.diagnostics, 0.0)
+    np.testing.assert_array_equal(rec.tau_fb, run_movement(Plant(arm, NullField()), tr, pd).tau_fb)
+
+
+def test_a_compiled_learner_that_is_not_addresses_is_refused(setup):
+    from motorlearn.learning.compiled import CompiledLearner
+
+    class Bad(Recorder):
+        def compiled_learner(self):
+            return CompiledLearner(self.feedforward, self.learn, (), self)
+
+    arm, tr, pd = setup
+    with pytest.raises(TypeError, match="compiled_learner"):
+        run_movement(Plant(arm, NullField()), tr, pd, Bad())
