@@ -338,6 +338,26 @@ int gil_feedforward(void *state, const double *step, double *out, double *diag) 
     diag[0] = PyGILState_Check();
     return ML_OK;
 }
+
+typedef struct _object PyObject;
+extern PyObject *PyExc_ValueError;
+extern void PyErr_SetString(PyObject *type, const char *message);
+extern int PyGILState_Ensure(void);
+extern void PyGILState_Release(int state);
+
+/* fails at its 5th call with a Python exception, as the contract says (taking the GIL) */
+int failing_feedforward(void *state, const double *step, double *out, double *diag) {
+    double *calls = state;
+    out[0] = 0.0;
+    out[1] = 0.0;
+    diag[0] = 0.0;
+    calls[0] += 1.0;
+    if (calls[0] < 5.0) return ML_OK;
+    int gil = PyGILState_Ensure();
+    PyErr_SetString(PyExc_ValueError, "the C learner failed at its 5th call");
+    PyGILState_Release(gil);
+    return ML_ERROR;
+}
 """
 
 
@@ -472,18 +492,22 @@ def test_a_sample_the_compiled_learner_refuses_is_replayed_through_its_python_le
 
 
 class GilProbe(InverseModelBase):
-    """τ̂_FF = 0 from C; its diagnostic says whether the GIL was held at each call."""
+    """τ̂_FF = 0 from C (``feedforward``, a function of the library); its diagnostic says
+    whether the GIL was held at each call (``gil_feedforward``)."""
 
-    def __init__(self, lib) -> None:
+    def __init__(self, lib, feedforward: str = "gil_feedforward") -> None:
         self.lib = lib
+        self.name = feedforward
+        self.calls = np.zeros(1)
 
     def compiled_learner(self):
         import ctypes
 
         from motorlearn.learning.compiled import CompiledLearner
 
-        return CompiledLearner(ctypes.cast(self.lib.gil_feedforward, ctypes.c_void_p).value,
-                               ctypes.cast(self.lib.lms_learn, ctypes.c_void_p).value, 0, None)
+        return CompiledLearner(ctypes.cast(getattr(self.lib, self.name), ctypes.c_void_p).value,
+                               ctypes.cast(self.lib.lms_learn, ctypes.c_void_p).value,
+                               self.calls.ctypes.data, self.calls)
 
     def size(self) -> int:
         return 0
@@ -497,6 +521,14 @@ def test_a_compiled_learner_is_called_without_the_gil(setup, lms_library):
     rec = run_movement(Plant(arm, NullField()), tr, pd, GilProbe(lms_library))
     np.testing.assert_array_equal(rec.diagnostics, 0.0)
     np.testing.assert_array_equal(rec.tau_fb, run_movement(Plant(arm, NullField()), tr, pd).tau_fb)
+
+
+def test_the_exception_a_compiled_learner_sets_with_ml_error_is_raised(setup, lms_library):
+    arm, tr, pd = setup
+    plant = Plant(arm, NullField())
+    with pytest.raises(ValueError, match="failed at its 5th call"):
+        run_movement(plant, tr, pd, GilProbe(lms_library, "failing_feedforward"))
+    np.testing.assert_allclose(plant.hand_position, tr.position[0], atol=1e-12)
 
 
 def test_a_compiled_learner_that_is_not_addresses_is_refused(setup):

@@ -169,6 +169,12 @@ def run_movement(
     PlantDiverged
         The torque of a step, or the plant's state after it, is not finite (``step``, ``time``
         name the step; the plant is left at the movement's initial state).
+    TypeError
+        ``model.compiled_learner()`` returned something else than a CompiledLearner of
+        integer addresses.
+
+    An exception raised by the model's methods, or set by its compiled functions with
+    ``ERROR``, stops the movement and is raised here (the plant is left as for PlantDiverged).
     """
     if learn and model is None:
         raise ValueError("learn: learning needs a model, got model=None")
