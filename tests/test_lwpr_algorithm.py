@@ -574,6 +574,42 @@ def test_parallel_kernels_equal_serial(monkeypatch: pytest.MonkeyPatch) -> None:
         assert np.array_equal(u, v)
 
 
+def test_parallel_kernels_use_the_thread_pool_within_the_thread_limit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The parallel entry points run tasks on worker threads; MOTORLEARN_NUM_THREADS=1 runs
+    them all in the calling thread (a single-threaded worker), a bad value is refused."""
+    import threading
+
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-1, 1, (200, 3))
+    Y = np.c_[np.sin(3 * X[:, 0]), X[:, 1]]
+    m = LWPR(3, 2, init_D=20.0)
+    m.partial_fit(X, Y)
+    out = np.empty((3, X.shape[0], 2))
+    seen: set[str] = set()
+    real = K._run_tasks
+
+    def spy(fn, args):
+        def task(*a):
+            seen.add(threading.current_thread().name)
+            return fn(*a)
+
+        return real(task, args)
+
+    monkeypatch.setattr(K, "_run_tasks", spy)
+    monkeypatch.setenv("MOTORLEARN_NUM_THREADS", "2")
+    K.predict_kernel_par(m._fbuf, m._ibuf, m._hp, X, 0.001, np.nan, *out, True)
+    assert threading.current_thread().name in seen and any(t.startswith("lwpr") for t in seen)
+    seen.clear()
+    monkeypatch.setenv("MOTORLEARN_NUM_THREADS", "1")
+    K.predict_kernel_par(m._fbuf, m._ibuf, m._hp, X, 0.001, np.nan, *out, True)
+    assert seen == {threading.current_thread().name}
+    monkeypatch.setenv("MOTORLEARN_NUM_THREADS", "zero")
+    with pytest.raises(ValueError, match="MOTORLEARN_NUM_THREADS must be an integer >= 1"):
+        K.predict_kernel_par(m._fbuf, m._ibuf, m._hp, X, 0.001, np.nan, *out, True)
+
+
 def test_adaptive_parallel_update_times_both_ways_and_changes_nothing(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:

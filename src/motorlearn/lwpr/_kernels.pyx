@@ -1886,27 +1886,49 @@ cdef class ModelBuffers:
 
 
 # A pool of threads for the parallel entry points (made on first use, made again in a forked
-# child, where the parent's threads do not exist).
+# child, where the parent's threads do not exist). MOTORLEARN_NUM_THREADS (an integer >= 1)
+# bounds the threads a call uses, the caller's included (default: the processors this process
+# may run on); 1 runs every task in the calling thread, as a single-threaded worker wants.
 _POOL = None
 _POOL_PID = None
 _POOL_LOCK = threading.Lock()
+
+
+def max_threads():
+    """The threads a parallel entry point may use (MOTORLEARN_NUM_THREADS, else the processors
+    this process may run on)."""
+    v = os.environ.get("MOTORLEARN_NUM_THREADS", "")
+    if v:
+        try:
+            k = int(v)
+        except ValueError:
+            k = 0
+        if k < 1:
+            raise ValueError(f"MOTORLEARN_NUM_THREADS must be an integer >= 1, got {v!r}")
+        return k
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 def _pool():
     global _POOL, _POOL_PID
     with _POOL_LOCK:
         if _POOL is None or _POOL_PID != os.getpid():
-            _POOL = ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 2),
+            _POOL = ThreadPoolExecutor(max_workers=max(1, max_threads() - 1),
                                        thread_name_prefix="lwpr")
             _POOL_PID = os.getpid()
         return _POOL
 
 
 def _run_tasks(fn, args):
-    """fn(*a) for every a in args, the first in this thread and the others on the pool (each
-    releases the GIL for its work); returns when all are done."""
-    if len(args) == 1:
-        fn(*args[0])
+    """fn(*a) for every a in args: the first in this thread and the others on the pool (each
+    releases the GIL for its work), or all in this thread when only one may be used; returns
+    when all are done."""
+    if len(args) == 1 or max_threads() == 1:
+        for a in args:
+            fn(*a)
         return
     pool = _pool()
     futures = [pool.submit(fn, *a) for a in args[1:]]
@@ -2185,7 +2207,7 @@ def predict_kernel_par(fbuf, ibuf, hp, X, double cutoff, double fill, Y, CONF, M
     if job.N == 0:
         return
     cdef Py_ssize_t total = job.n_blocks * job.n_out
-    cdef Py_ssize_t n_tasks = min(total, 4 * max(2, os.cpu_count() or 2))
+    cdef Py_ssize_t n_tasks = min(total, 4 * max_threads())
     bounds = [(total * j // n_tasks, total * (j + 1) // n_tasks) for j in range(n_tasks)]
     _run_tasks(job.run_blocks, bounds)
     job.finish(fill)
