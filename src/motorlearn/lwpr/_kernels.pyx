@@ -28,6 +28,7 @@ import numpy as np
 from libc.math cimport copysign, exp, fabs, isfinite, log, pow, sqrt, INFINITY, NAN
 from libc.stdint cimport int64_t
 from libc.stdlib cimport calloc, free, malloc
+from cpython.ref cimport PyObject
 
 from motorlearn.lwpr import _layout
 
@@ -1821,6 +1822,81 @@ cdef bint lwpr_predict_one(const LWPRBuffers *m, const double *x, double cutoff,
 
 # --------------------------------------------------------------------------- Python entry points
 
+# The one-sample methods of ModelBuffers read a numpy vector's data pointer, length, stride,
+# dtype and flags from the array object itself (the leading fields of numpy's PyArrayObject,
+# the same in numpy 1.x and 2.x; checked at import against numpy's own answers, and if they
+# differ every call takes NOT_VECTORS): a typed memoryview costs ~0.1 µs per argument, a
+# third of a one-sample prediction.
+cdef extern from *:
+    """
+    typedef struct {
+        PyObject_HEAD
+        char *data;
+        int nd;
+        Py_ssize_t *dimensions;
+        Py_ssize_t *strides;
+        PyObject *base;
+        PyObject *descr;
+        int flags;
+    } ml_ndarray_head;
+    """
+    ctypedef struct ml_ndarray_head:
+        char *data
+        int nd
+        Py_ssize_t *dimensions
+        Py_ssize_t *strides
+        PyObject *descr
+        int flags
+
+cdef enum:
+    NPY_ALIGNED = 0x0100
+    NPY_WRITEABLE = 0x0400
+    C_NOT_VECTORS = -1
+
+NOT_VECTORS = C_NOT_VECTORS
+cdef object _NDARRAY = np.ndarray
+cdef object _F8 = np.dtype(np.float64)
+cdef bint _HEAD_OK = False
+
+
+cdef inline double *f8_vector(object a, Py_ssize_t n, bint writeable) noexcept:
+    """The data of ``a`` if it is a numpy array (exactly) of native float64, 1-D of length n,
+    aligned, with unit stride (any stride when n == 1), writeable if asked; else NULL."""
+    cdef ml_ndarray_head *h
+    if not _HEAD_OK or type(a) is not _NDARRAY:
+        return NULL
+    h = <ml_ndarray_head *><PyObject *>a
+    if h.nd != 1 or h.dimensions[0] != n or h.descr != <PyObject *>_F8:
+        return NULL
+    if (n > 1 and h.strides[0] != 8) or not (h.flags & NPY_ALIGNED):
+        return NULL
+    if writeable and not (h.flags & NPY_WRITEABLE):
+        return NULL
+    return <double *>h.data
+
+
+def _check_array_head():
+    """Whether ml_ndarray_head reads numpy's arrays as numpy describes them."""
+    global _HEAD_OK
+    a = np.arange(5.0)
+    r = np.arange(3.0)
+    r.flags.writeable = False
+    s = np.arange(6.0)[::2]
+    cdef ml_ndarray_head *h = <ml_ndarray_head *><PyObject *>a
+    ok = (h.data == <char *><size_t>a.ctypes.data and h.nd == 1 and h.dimensions[0] == 5
+          and h.strides[0] == 8 and h.descr == <PyObject *>_F8)
+    _HEAD_OK = ok
+    ok = ok and f8_vector(a, 5, True) != NULL and f8_vector(r, 3, True) == NULL
+    ok = ok and f8_vector(r, 3, False) != NULL and f8_vector(s, 3, False) == NULL
+    ok = ok and f8_vector(a.astype(">f8"), 5, False) == NULL and f8_vector(a, 4, False) == NULL
+    ok = ok and f8_vector(a.reshape(1, 5), 5, False) == NULL and f8_vector([1.0], 1, False) == NULL
+    _HEAD_OK = ok
+    return ok
+
+
+_check_array_head()
+
+
 cdef class ModelBuffers:
     """A model's buffers (fbuf, ibuf, hp, scr) as the ``LWPRBuffers`` struct the C entry points
     take, holding the arrays (so that the struct's pointers stay valid while this object
@@ -1863,22 +1939,33 @@ cdef class ModelBuffers:
     def n_out(self):
         return int(self.b.hp[HP_N_OUT])
 
-    def update1(self, const double[::1] x, const double[::1] y, double[::1] out):
-        """``lwpr_update`` of x (n_in,), y (n_out,) into out (n_out,); returns its code."""
-        cdef int code
-        if (x.shape[0] != <Py_ssize_t>self.b.hp[HP_N_IN]
-                or y.shape[0] != <Py_ssize_t>self.b.hp[HP_N_OUT] or out.shape[0] != y.shape[0]):
-            raise ValueError("update1: x, y, out of the wrong lengths")
-        with nogil:
-            code = lwpr_update(&self.b, &x[0], &y[0], &out[0])
-        return code
+    def update1(self, x, y, out):
+        """``lwpr_update`` of x (n_in,), y (n_out,) into out (n_out,): its code, or NOT_VECTORS
+        (nothing done) unless all three are native float64 numpy vectors of those lengths
+        with unit stride (out writeable)."""
+        cdef Py_ssize_t n = <Py_ssize_t>self.b.hp[HP_N_IN]
+        cdef Py_ssize_t n_out = <Py_ssize_t>self.b.hp[HP_N_OUT]
+        cdef const double *px = f8_vector(x, n, False)
+        cdef const double *py = f8_vector(y, n_out, False)
+        cdef double *po = f8_vector(out, n_out, True)
+        if px == NULL or py == NULL or po == NULL:
+            return C_NOT_VECTORS
+        return lwpr_update(&self.b, px, py, po)
 
-    def predict1(self, const double[::1] x, double cutoff, double[::1] y):
-        """``lwpr_predict_one`` of x (n_in,) into y (n_out,); False if x is not finite."""
-        if (x.shape[0] != <Py_ssize_t>self.b.hp[HP_N_IN]
-                or y.shape[0] != <Py_ssize_t>self.b.hp[HP_N_OUT]):
-            raise ValueError("predict1: x, y of the wrong lengths")
-        return lwpr_predict_one(&self.b, &x[0], cutoff, &y[0])
+    def predict1(self, x, double cutoff, y):
+        """``lwpr_predict_one`` of x (n_in,) into y (n_out,): 1, 0 if x is not finite (nothing
+        written), or NOT_VECTORS (nothing done) unless x and y are native float64 numpy
+        vectors of those lengths with unit stride (y writeable)."""
+        cdef const double *px = f8_vector(x, <Py_ssize_t>self.b.hp[HP_N_IN], False)
+        cdef double *py = f8_vector(y, <Py_ssize_t>self.b.hp[HP_N_OUT], True)
+        if px == NULL or py == NULL:
+            return C_NOT_VECTORS
+        return 1 if lwpr_predict_one(&self.b, px, cutoff, py) else 0
+
+    def work(self):
+        """RFs of output 0 × n_in²: the work of one update (the model's parallel threshold)."""
+        cdef Py_ssize_t n = <Py_ssize_t>self.b.hp[HP_N_IN]
+        return self.b.ibuf[I_NRFS] * n * n
 
     def address(self):
         """The address of the ``LWPRBuffers`` struct (valid while this object lives)."""
@@ -1969,7 +2056,9 @@ def update_kernel(fbuf, ibuf, hp, const double[::1] x, const double[::1] y, doub
     model's scratch buffer (n_out, scratch_size(n, cap)).
     """
     cdef ModelBuffers mb = ModelBuffers(fbuf, ibuf, hp, scr)
-    return mb.update1(x, y, out)
+    if x.shape[0] != mb.n_in or y.shape[0] != mb.n_out or out.shape[0] != mb.n_out:
+        raise ValueError("update_kernel: x, y, out of the wrong lengths")
+    return lwpr_update(&mb.b, &x[0], &y[0], &out[0])
 
 
 def update_kernel_par(fbuf, ibuf, hp, const double[::1] x, const double[::1] y,
@@ -2217,7 +2306,9 @@ def predict_one_kernel(fbuf, ibuf, hp, const double[::1] x, double cutoff, doubl
     """One sample's prediction (see ``lwpr_predict_one``): False, nothing written, if x is
     not finite."""
     cdef ModelBuffers mb = ModelBuffers(fbuf, ibuf, hp, scr)
-    return mb.predict1(x, cutoff, y)
+    if x.shape[0] != mb.n_in or y.shape[0] != mb.n_out:
+        raise ValueError("predict_one_kernel: x, y of the wrong lengths")
+    return lwpr_predict_one(&mb.b, &x[0], cutoff, &y[0])
 
 
 def _same_geometry(fbuf, ibuf, Py_ssize_t n, fb=None, fs=None):

@@ -85,7 +85,6 @@ from .parameters import (
 INITIAL_CAPACITY = 16
 _FLOAT64 = np.dtype(np.float64)  # the native-order float64 dtype (a singleton)
 _UNIT_STRIDE = (_FLOAT64.itemsize,)
-_NDARRAY = np.ndarray  # (module constants: one lookup less in the one-sample fast paths)
 _empty = np.empty
 _NAN = np.nan  # predict()'s default fill_value (its fast path tests for this object)
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
@@ -306,7 +305,6 @@ class LWPR:
         """What a model holds besides its state and buffers (not saved, not copied)."""
         self._entry = K.entry_points(self._n_in)  # compiled update kernels for this n_in
         self._x_shape = (self._n_in,)
-        self._y1_shape = (1,) if self._n_out == 1 else None  # (update()'s fast path)
         self._y_shape = (self._n_out,)
         self._trial_i = 0  # position in the serial / parallel update() trial cycle
         self._trial_s: list[list[float]] = [[], []]  # per-call seconds, serial / parallel
@@ -374,16 +372,12 @@ class LWPR:
         x (n_in,), y (n_out,) (a scalar when n_out == 1), in physical units. The
         prediction is NaN for an output where no trustworthy RF was active (> 0.001).
         """
-        # fast path of a one-output model: native float64 C-contiguous vectors x and y of the
-        # right lengths (shape and strides tuples: ndim, length and contiguity in two
-        # comparisons) go to the kernel as they are. It refuses (changing nothing) a sample
-        # that is not finite or a model at capacity: the checked path below then raises or
-        # grows, and calls it again
-        if (type(x) is _NDARRAY and type(y) is _NDARRAY and x.dtype is _FLOAT64
-                and y.dtype is _FLOAT64 and x.shape == self._x_shape
-                and y.shape == self._y1_shape and x.strides == _UNIT_STRIDE):  # fmt: skip
-            # (y of shape (1,): its one element is contiguous whatever its stride)
-            out = _empty(1)
+        # fast path while the update runs serially: the kernel takes x and y as they are if
+        # they are native float64 vectors of the right lengths (checked in C, else it does
+        # nothing) and refuses (changing nothing) a sample that is not finite or a model at
+        # capacity: the checked path below then converts, raises or grows, and calls it again
+        if self._n_out == 1 or self._bufs.work() < PARALLEL_UPDATE_WORK:
+            out = _empty(self._n_out)
             if self._update1(x, y, out) == 0:
                 return out
         return self._update_checked(x, y)
@@ -405,12 +399,16 @@ class LWPR:
             y = check_y(y, self._n_out)
         out = np.empty(self._n_out)
         timed = -1
+        kern: Any = None  # None: the model's one-sample update (ModelBuffers.update1)
         if self._n_out > 1 and self._use_parallel(1, PARALLEL_UPDATE_WORK):
             kern, timed = self._parallel_update_choice()
-        else:
-            kern = self._entry.update
         while True:
-            if timed < 0:
+            if kern is None:
+                code = self._update1(x, y, out)
+                if code == K.NOT_VECTORS:  # (not expected after the checks above)
+                    kern = self._entry.update
+                    continue
+            elif timed < 0:
                 code = kern(self._fbuf, self._ibuf, self._hp, x, y, out, self._scr)
             else:
                 t0 = time.perf_counter()
@@ -494,16 +492,14 @@ class LWPR:
         ``return_conf`` also the confidence bound (same shape, units of y), with
         ``return_max_w`` the maximum activation per output.
         """
-        # fast path for one sample: a native float64 contiguous vector of the right length,
-        # a float cutoff in [0, 1] and the other options at their defaults go straight to
-        # the compiled one-sample kernel (it refuses non-finite x; the checks below then
-        # raise as for any input)
-        if (type(X) is _NDARRAY and X.dtype is _FLOAT64 and X.shape == self._x_shape
-                and X.strides == _UNIT_STRIDE and type(cutoff) is float and 0.0 <= cutoff <= 1.0
-                and return_conf is False and return_max_w is False
-                and fill_value is _NAN):  # fmt: skip
+        # fast path for one sample: a float cutoff in [0, 1] and the other options at their
+        # defaults go straight to the compiled one-sample kernel, which takes X if it is a
+        # native float64 vector of the right length (checked in C, else it does nothing) and
+        # refuses non-finite x (the checks below then raise as for any input)
+        if (type(cutoff) is float and 0.0 <= cutoff <= 1.0 and return_conf is False
+                and return_max_w is False and fill_value is _NAN):  # fmt: skip
             y = _empty(self._n_out)
-            if self._predict1(X, cutoff, y):
+            if self._predict1(X, cutoff, y) == 1:
                 return y
         if not (type(cutoff) is float and 0.0 <= cutoff <= 1.0):
             cutoff = check_real("cutoff", cutoff, low=0.0, high=1.0, low_open=False)
