@@ -323,28 +323,58 @@ cdef inline double rf_distance_c(const double *row, const Lay *L, Py_ssize_t k, 
     return q
 
 
-cdef void diag_distances(const double *row, Py_ssize_t K, const double *xn, Py_ssize_t n,
-                         double *q, Py_ssize_t cap, Py_ssize_t mb) noexcept nogil:
+# The activation pass of a diag_only model, in C: one loop over the RFs per input, which the
+# compiler vectorises across RFs (the order of each RF's sum is unchanged, so the q are
+# bit-identical to rf_distance_c's); compiled twice, for AVX2 and for any x86-64 (the
+# processor's is chosen when the module is loaded), with FP contraction still off.
+cdef extern from *:
+    """
+    #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+    #define ML_CLONES __attribute__((target_clones("avx2", "default")))
+    #else
+    #define ML_CLONES
+    #endif
+    #if defined(__GNUC__) && !defined(__clang__)
+    #define ML_VECTORISE __attribute__((optimize("tree-loop-vectorize", "vect-cost-model=dynamic", "fp-contract=off")))
+    #else
+    #define ML_VECTORISE
+    #endif
+    ML_CLONES ML_VECTORISE
+    static void ml_diag_distances(const double *__restrict row, Py_ssize_t K,
+                                  const double *__restrict xn, Py_ssize_t n,
+                                  double *__restrict q, Py_ssize_t cap, Py_ssize_t mb)
+    {
+        const double *c0 = row + mb;
+        const double *g0 = row + mb + n * cap;
+        Py_ssize_t i, k;
+        if (n == 0) return;
+        {
+            const double x0 = xn[0];
+            for (k = 0; k < K; k++) {
+                const double t = g0[k] * (x0 - c0[k]);
+                q[k] = t * t;  /* (= 0.0 + t*t, the first step of rf_distance's sum) */
+            }
+        }
+        for (i = 1; i < n; i++) {
+            const double xi = xn[i];
+            const double *ci = c0 + i * cap;
+            const double *gi = g0 + i * cap;
+            for (k = 0; k < K; k++) {
+                const double t = gi[k] * (xi - ci[k]);
+                q[k] += t * t;
+            }
+        }
+    }
+    """
+    void ml_diag_distances(const double *row, Py_ssize_t K, const double *xn, Py_ssize_t n,
+                           double *q, Py_ssize_t cap, Py_ssize_t mb) noexcept nogil
+
+
+cdef inline void diag_distances(const double *row, Py_ssize_t K, const double *xn, Py_ssize_t n,
+                                double *q, Py_ssize_t cap, Py_ssize_t mb) noexcept nogil:
     """q[k] = Σ_i (m_ii (x_i - c_ki))² for k < K (diag_only), each sum in :func:`rf_distance`'s
-    order, from the transposed copy of c and m_diag (``_layout.mirror_base``): one loop over
-    the RFs per input, which the compiler vectorises across RFs (the order of each RF's sum is
-    unchanged, so the q are bit-identical)."""
-    cdef Py_ssize_t bg = mb + n * cap
-    cdef Py_ssize_t i, k, bci, bgi
-    cdef double x0, xi, t
-    if n == 0:
-        return
-    x0 = xn[0]
-    for k in range(K):
-        t = row[bg + k] * (x0 - row[mb + k])
-        q[k] = t * t  # (= 0.0 + t², the first step of rf_distance's sum)
-    for i in range(1, n):
-        xi = xn[i]
-        bci = mb + i * cap
-        bgi = bg + i * cap
-        for k in range(K):
-            t = row[bgi + k] * (xi - row[bci + k])
-            q[k] += t * t
+    order, from the transposed copy of c and m_diag (``_layout.mirror_base``, at mb)."""
+    ml_diag_distances(row, K, xn, n, q, cap, mb)
 
 
 cdef Py_ssize_t active_distances(const double *row, const Lay *L, Py_ssize_t K,
