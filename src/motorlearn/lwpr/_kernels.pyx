@@ -28,6 +28,7 @@ import numpy as np
 from libc.math cimport copysign, exp, fabs, isfinite, log, pow, sqrt, INFINITY, NAN
 from libc.stdint cimport int64_t
 from libc.stdlib cimport calloc, free, malloc
+from cpython.ref cimport PyObject
 
 from motorlearn.lwpr import _layout
 
@@ -322,28 +323,58 @@ cdef inline double rf_distance_c(const double *row, const Lay *L, Py_ssize_t k, 
     return q
 
 
-cdef void diag_distances(const double *row, Py_ssize_t K, const double *xn, Py_ssize_t n,
-                         double *q, Py_ssize_t cap, Py_ssize_t mb) noexcept nogil:
+# The activation pass of a diag_only model, in C: one loop over the RFs per input, which the
+# compiler vectorises across RFs (the order of each RF's sum is unchanged, so the q are
+# bit-identical to rf_distance_c's); compiled twice, for AVX2 and for any x86-64 (the
+# processor's is chosen when the module is loaded), with FP contraction still off.
+cdef extern from *:
+    """
+    #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+    #define ML_CLONES __attribute__((target_clones("avx2", "default")))
+    #else
+    #define ML_CLONES
+    #endif
+    #if defined(__GNUC__) && !defined(__clang__)
+    #define ML_VECTORISE __attribute__((optimize("tree-loop-vectorize", "vect-cost-model=dynamic", "fp-contract=off")))
+    #else
+    #define ML_VECTORISE
+    #endif
+    ML_CLONES ML_VECTORISE
+    static void ml_diag_distances(const double *__restrict row, Py_ssize_t K,
+                                  const double *__restrict xn, Py_ssize_t n,
+                                  double *__restrict q, Py_ssize_t cap, Py_ssize_t mb)
+    {
+        const double *c0 = row + mb;
+        const double *g0 = row + mb + n * cap;
+        Py_ssize_t i, k;
+        if (n == 0) return;
+        {
+            const double x0 = xn[0];
+            for (k = 0; k < K; k++) {
+                const double t = g0[k] * (x0 - c0[k]);
+                q[k] = t * t;  /* (= 0.0 + t*t, the first step of rf_distance's sum) */
+            }
+        }
+        for (i = 1; i < n; i++) {
+            const double xi = xn[i];
+            const double *ci = c0 + i * cap;
+            const double *gi = g0 + i * cap;
+            for (k = 0; k < K; k++) {
+                const double t = gi[k] * (xi - ci[k]);
+                q[k] += t * t;
+            }
+        }
+    }
+    """
+    void ml_diag_distances(const double *row, Py_ssize_t K, const double *xn, Py_ssize_t n,
+                           double *q, Py_ssize_t cap, Py_ssize_t mb) noexcept nogil
+
+
+cdef inline void diag_distances(const double *row, Py_ssize_t K, const double *xn, Py_ssize_t n,
+                                double *q, Py_ssize_t cap, Py_ssize_t mb) noexcept nogil:
     """q[k] = Σ_i (m_ii (x_i - c_ki))² for k < K (diag_only), each sum in :func:`rf_distance`'s
-    order, from the transposed copy of c and m_diag (``_layout.mirror_base``): one loop over
-    the RFs per input, which the compiler vectorises across RFs (the order of each RF's sum is
-    unchanged, so the q are bit-identical)."""
-    cdef Py_ssize_t bg = mb + n * cap
-    cdef Py_ssize_t i, k, bci, bgi
-    cdef double x0, xi, t
-    if n == 0:
-        return
-    x0 = xn[0]
-    for k in range(K):
-        t = row[bg + k] * (x0 - row[mb + k])
-        q[k] = t * t  # (= 0.0 + t², the first step of rf_distance's sum)
-    for i in range(1, n):
-        xi = xn[i]
-        bci = mb + i * cap
-        bgi = bg + i * cap
-        for k in range(K):
-            t = row[bgi + k] * (xi - row[bci + k])
-            q[k] += t * t
+    order, from the transposed copy of c and m_diag (``_layout.mirror_base``, at mb)."""
+    ml_diag_distances(row, K, xn, n, q, cap, mb)
 
 
 cdef Py_ssize_t active_distances(const double *row, const Lay *L, Py_ssize_t K,
@@ -1821,6 +1852,81 @@ cdef bint lwpr_predict_one(const LWPRBuffers *m, const double *x, double cutoff,
 
 # --------------------------------------------------------------------------- Python entry points
 
+# The one-sample methods of ModelBuffers read a numpy vector's data pointer, length, stride,
+# dtype and flags from the array object itself (the leading fields of numpy's PyArrayObject,
+# the same in numpy 1.x and 2.x; checked at import against numpy's own answers, and if they
+# differ every call takes NOT_VECTORS): a typed memoryview costs ~0.1 µs per argument, a
+# third of a one-sample prediction.
+cdef extern from *:
+    """
+    typedef struct {
+        PyObject_HEAD
+        char *data;
+        int nd;
+        Py_ssize_t *dimensions;
+        Py_ssize_t *strides;
+        PyObject *base;
+        PyObject *descr;
+        int flags;
+    } ml_ndarray_head;
+    """
+    ctypedef struct ml_ndarray_head:
+        char *data
+        int nd
+        Py_ssize_t *dimensions
+        Py_ssize_t *strides
+        PyObject *descr
+        int flags
+
+cdef enum:
+    NPY_ALIGNED = 0x0100
+    NPY_WRITEABLE = 0x0400
+    C_NOT_VECTORS = -1
+
+NOT_VECTORS = C_NOT_VECTORS
+cdef object _NDARRAY = np.ndarray
+cdef object _F8 = np.dtype(np.float64)
+cdef bint _HEAD_OK = False
+
+
+cdef inline double *f8_vector(object a, Py_ssize_t n, bint writeable) noexcept:
+    """The data of ``a`` if it is a numpy array (exactly) of native float64, 1-D of length n,
+    aligned, with unit stride (any stride when n == 1), writeable if asked; else NULL."""
+    cdef ml_ndarray_head *h
+    if not _HEAD_OK or type(a) is not _NDARRAY:
+        return NULL
+    h = <ml_ndarray_head *><PyObject *>a
+    if h.nd != 1 or h.dimensions[0] != n or h.descr != <PyObject *>_F8:
+        return NULL
+    if (n > 1 and h.strides[0] != 8) or not (h.flags & NPY_ALIGNED):
+        return NULL
+    if writeable and not (h.flags & NPY_WRITEABLE):
+        return NULL
+    return <double *>h.data
+
+
+def _check_array_head():
+    """Whether ml_ndarray_head reads numpy's arrays as numpy describes them."""
+    global _HEAD_OK
+    a = np.arange(5.0)
+    r = np.arange(3.0)
+    r.flags.writeable = False
+    s = np.arange(6.0)[::2]
+    cdef ml_ndarray_head *h = <ml_ndarray_head *><PyObject *>a
+    ok = (h.data == <char *><size_t>a.ctypes.data and h.nd == 1 and h.dimensions[0] == 5
+          and h.strides[0] == 8 and h.descr == <PyObject *>_F8)
+    _HEAD_OK = ok
+    ok = ok and f8_vector(a, 5, True) != NULL and f8_vector(r, 3, True) == NULL
+    ok = ok and f8_vector(r, 3, False) != NULL and f8_vector(s, 3, False) == NULL
+    ok = ok and f8_vector(a.astype(">f8"), 5, False) == NULL and f8_vector(a, 4, False) == NULL
+    ok = ok and f8_vector(a.reshape(1, 5), 5, False) == NULL and f8_vector([1.0], 1, False) == NULL
+    _HEAD_OK = ok
+    return ok
+
+
+_check_array_head()
+
+
 cdef class ModelBuffers:
     """A model's buffers (fbuf, ibuf, hp, scr) as the ``LWPRBuffers`` struct the C entry points
     take, holding the arrays (so that the struct's pointers stay valid while this object
@@ -1863,22 +1969,33 @@ cdef class ModelBuffers:
     def n_out(self):
         return int(self.b.hp[HP_N_OUT])
 
-    def update1(self, const double[::1] x, const double[::1] y, double[::1] out):
-        """``lwpr_update`` of x (n_in,), y (n_out,) into out (n_out,); returns its code."""
-        cdef int code
-        if (x.shape[0] != <Py_ssize_t>self.b.hp[HP_N_IN]
-                or y.shape[0] != <Py_ssize_t>self.b.hp[HP_N_OUT] or out.shape[0] != y.shape[0]):
-            raise ValueError("update1: x, y, out of the wrong lengths")
-        with nogil:
-            code = lwpr_update(&self.b, &x[0], &y[0], &out[0])
-        return code
+    def update1(self, x, y, out):
+        """``lwpr_update`` of x (n_in,), y (n_out,) into out (n_out,): its code, or NOT_VECTORS
+        (nothing done) unless all three are native float64 numpy vectors of those lengths
+        with unit stride (out writeable)."""
+        cdef Py_ssize_t n = <Py_ssize_t>self.b.hp[HP_N_IN]
+        cdef Py_ssize_t n_out = <Py_ssize_t>self.b.hp[HP_N_OUT]
+        cdef const double *px = f8_vector(x, n, False)
+        cdef const double *py = f8_vector(y, n_out, False)
+        cdef double *po = f8_vector(out, n_out, True)
+        if px == NULL or py == NULL or po == NULL:
+            return C_NOT_VECTORS
+        return lwpr_update(&self.b, px, py, po)
 
-    def predict1(self, const double[::1] x, double cutoff, double[::1] y):
-        """``lwpr_predict_one`` of x (n_in,) into y (n_out,); False if x is not finite."""
-        if (x.shape[0] != <Py_ssize_t>self.b.hp[HP_N_IN]
-                or y.shape[0] != <Py_ssize_t>self.b.hp[HP_N_OUT]):
-            raise ValueError("predict1: x, y of the wrong lengths")
-        return lwpr_predict_one(&self.b, &x[0], cutoff, &y[0])
+    def predict1(self, x, double cutoff, y):
+        """``lwpr_predict_one`` of x (n_in,) into y (n_out,): 1, 0 if x is not finite (nothing
+        written), or NOT_VECTORS (nothing done) unless x and y are native float64 numpy
+        vectors of those lengths with unit stride (y writeable)."""
+        cdef const double *px = f8_vector(x, <Py_ssize_t>self.b.hp[HP_N_IN], False)
+        cdef double *py = f8_vector(y, <Py_ssize_t>self.b.hp[HP_N_OUT], True)
+        if px == NULL or py == NULL:
+            return C_NOT_VECTORS
+        return 1 if lwpr_predict_one(&self.b, px, cutoff, py) else 0
+
+    def work(self):
+        """RFs of output 0 × n_in²: the work of one update (the model's parallel threshold)."""
+        cdef Py_ssize_t n = <Py_ssize_t>self.b.hp[HP_N_IN]
+        return self.b.ibuf[I_NRFS] * n * n
 
     def address(self):
         """The address of the ``LWPRBuffers`` struct (valid while this object lives)."""
@@ -1886,27 +2003,49 @@ cdef class ModelBuffers:
 
 
 # A pool of threads for the parallel entry points (made on first use, made again in a forked
-# child, where the parent's threads do not exist).
+# child, where the parent's threads do not exist). MOTORLEARN_NUM_THREADS (an integer >= 1)
+# bounds the threads a call uses, the caller's included (default: the processors this process
+# may run on); 1 runs every task in the calling thread, as a single-threaded worker wants.
 _POOL = None
 _POOL_PID = None
 _POOL_LOCK = threading.Lock()
+
+
+def max_threads():
+    """The threads a parallel entry point may use (MOTORLEARN_NUM_THREADS, else the processors
+    this process may run on)."""
+    v = os.environ.get("MOTORLEARN_NUM_THREADS", "")
+    if v:
+        try:
+            k = int(v)
+        except ValueError:
+            k = 0
+        if k < 1:
+            raise ValueError(f"MOTORLEARN_NUM_THREADS must be an integer >= 1, got {v!r}")
+        return k
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 def _pool():
     global _POOL, _POOL_PID
     with _POOL_LOCK:
         if _POOL is None or _POOL_PID != os.getpid():
-            _POOL = ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 2),
+            _POOL = ThreadPoolExecutor(max_workers=max(1, max_threads() - 1),
                                        thread_name_prefix="lwpr")
             _POOL_PID = os.getpid()
         return _POOL
 
 
 def _run_tasks(fn, args):
-    """fn(*a) for every a in args, the first in this thread and the others on the pool (each
-    releases the GIL for its work); returns when all are done."""
-    if len(args) == 1:
-        fn(*args[0])
+    """fn(*a) for every a in args: the first in this thread and the others on the pool (each
+    releases the GIL for its work), or all in this thread when only one may be used; returns
+    when all are done."""
+    if len(args) == 1 or max_threads() == 1:
+        for a in args:
+            fn(*a)
         return
     pool = _pool()
     futures = [pool.submit(fn, *a) for a in args[1:]]
@@ -1947,7 +2086,9 @@ def update_kernel(fbuf, ibuf, hp, const double[::1] x, const double[::1] y, doub
     model's scratch buffer (n_out, scratch_size(n, cap)).
     """
     cdef ModelBuffers mb = ModelBuffers(fbuf, ibuf, hp, scr)
-    return mb.update1(x, y, out)
+    if x.shape[0] != mb.n_in or y.shape[0] != mb.n_out or out.shape[0] != mb.n_out:
+        raise ValueError("update_kernel: x, y, out of the wrong lengths")
+    return lwpr_update(&mb.b, &x[0], &y[0], &out[0])
 
 
 def update_kernel_par(fbuf, ibuf, hp, const double[::1] x, const double[::1] y,
@@ -2185,7 +2326,7 @@ def predict_kernel_par(fbuf, ibuf, hp, X, double cutoff, double fill, Y, CONF, M
     if job.N == 0:
         return
     cdef Py_ssize_t total = job.n_blocks * job.n_out
-    cdef Py_ssize_t n_tasks = min(total, 4 * max(2, os.cpu_count() or 2))
+    cdef Py_ssize_t n_tasks = min(total, 4 * max_threads())
     bounds = [(total * j // n_tasks, total * (j + 1) // n_tasks) for j in range(n_tasks)]
     _run_tasks(job.run_blocks, bounds)
     job.finish(fill)
@@ -2195,7 +2336,9 @@ def predict_one_kernel(fbuf, ibuf, hp, const double[::1] x, double cutoff, doubl
     """One sample's prediction (see ``lwpr_predict_one``): False, nothing written, if x is
     not finite."""
     cdef ModelBuffers mb = ModelBuffers(fbuf, ibuf, hp, scr)
-    return mb.predict1(x, cutoff, y)
+    if x.shape[0] != mb.n_in or y.shape[0] != mb.n_out:
+        raise ValueError("predict_one_kernel: x, y of the wrong lengths")
+    return lwpr_predict_one(&mb.b, &x[0], cutoff, &y[0])
 
 
 def _same_geometry(fbuf, ibuf, Py_ssize_t n, fb=None, fs=None):
