@@ -12,6 +12,9 @@ import pytest
 
 from motorlearn.experiments.compare import _schedule, load_compare_config, make_model
 from motorlearn.experiments.protocol import build_setup, make_plant, ou_desired
+from motorlearn.learning import _contract
+from motorlearn.learning.compiled import LEARN_GROW, LEARN_OK, step_row
+from motorlearn.learning.interface import Step
 from motorlearn.loop import run_movement
 
 # revive and Baum-Welch often, so that a short movement exercises every Python-served part
@@ -74,10 +77,7 @@ def test_compiled_path_equals_python_path_bit_for_bit(arch):
         for key in ("q", "qd", "p", "v", "a", "F", "tau_ff", "tau_fb", "x", "diagnostics"):
             np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
     for x, y in zip(mc.kernel_state(), mp.kernel_state(), strict=True):
-        if isinstance(x, np.ndarray):
-            np.testing.assert_array_equal(x, y)
-        else:  # the entry points other files' kernels reach through the state
-            assert x == y
+        np.testing.assert_array_equal(x, y)
     np.testing.assert_array_equal(pc.state, pp.state)
     if arch != "global_network":
         assert mc.revivals == mp.revivals and len(mc.revivals) > 0  # revivals were served
@@ -96,6 +96,50 @@ def test_compiled_path_equals_python_path_bit_for_bit(arch):
         assert key == pytest.approx(PINNED[arch], rel=1e-12, abs=0.0)
     else:
         assert key == PINNED[arch]
+
+
+@pytest.mark.parametrize("arch", list(CASES))
+def test_contract_functions_equal_the_python_methods_bit_for_bit(arch):
+    """Each learner's two C functions, called through their addresses as the loop calls them
+    (LEARN_GROW served by the handle's ``grow``), give exactly the commands, diagnostics and
+    learned state of its Python methods on the steps of a PD-only movement."""
+    cfg, setup, traj, _sched, plant = _scenario(arch)
+    rec = run_movement(plant, traj, setup.base.scaled(4.0), None)
+    n = 600
+    tau = rec.tau_ff + rec.tau_fb
+    steps = [Step(x=rec.x[t], q=rec.q[t], qd=rec.qd[t],
+                  tau_prev=tau[t - 1] if t else np.zeros(2), dt=plant.dt) for t in range(n)]
+    rows = [step_row(s, np.zeros(_contract.STEP_SIZE)) for s in steps]
+    python, compiled = make_model(arch, cfg, 0), make_model(arch, cfg, 0)
+    for m in (python, compiled):
+        m.start_session(rec.x)
+    k = len(compiled.diagnostics())
+    grows = 0
+    for movement in range(3):  # two learning movements, then one without learning
+        python.start_movement()
+        compiled.start_movement()
+        handle = compiled.compiled_learner()
+        prev_p = prev_c = None
+        for t in range(n):
+            ff = python.feedforward(steps[t])
+            out, diag = np.zeros(2), np.zeros(k)
+            assert _contract.call_feedforward(handle, rows[t], out, diag) == _contract.OK
+            np.testing.assert_array_equal(out, ff, err_msg=f"movement {movement}, step {t}")
+            np.testing.assert_array_equal(diag, python.diagnostics())
+            if movement < 2 and t > 0:
+                python.learn(steps[t - 1], prev_p + rec.tau_fb[t])
+                target = prev_c + rec.tau_fb[t]
+                code = _contract.call_learn(handle, rows[t - 1], target)
+                if code == LEARN_GROW:
+                    grows += 1
+                    handle = handle.grow()
+                    code = _contract.call_learn(handle, rows[t - 1], target)
+                assert code == LEARN_OK
+            prev_p, prev_c = ff, out
+    assert grows > 0  # the parts served in Python were reached
+    for x, y in zip(compiled.kernel_state(), python.kernel_state(), strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(compiled.kernel_state()[1], make_model(arch, cfg, 0).kernel_state()[1])
 
 
 def test_lwpr_with_and_without_the_force_alternating_in_one_process():

@@ -111,3 +111,20 @@ def test_bad_parameters_are_refused():
         GlobalNetworkInverseModel(activation="sigmoid")
     with pytest.raises(ValueError, match="input_ranges"):
         GlobalNetworkInverseModel(input_ranges=np.zeros((8, 2)))
+
+
+def test_a_copied_network_learns_on_its_own_arrays():
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(5)
+    x = _inputs(rng, 300, 1.0)
+    m = GlobalNetworkInverseModel((8, 8), seed=2, update_every=1, batch_size=4, buffer_size=50)
+    _train(m, x[:100], _torque(x[:100], 1.0))
+    for make in (copy.deepcopy, lambda o: pickle.loads(pickle.dumps(o))):
+        c = make(m)
+        w = [a.copy() for a in m.weights]
+        _train(c, x[100:], _torque(x[100:], 3.0))
+        for a, b in zip(m.weights, w, strict=True):
+            np.testing.assert_array_equal(a, b)  # the copy learned alone
+        assert not np.array_equal(c.weights[0], w[0])

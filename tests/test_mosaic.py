@@ -232,3 +232,26 @@ def test_revival_is_off_by_default():
     plant = Plant(ARM, OBJS[0], dt=1e-3)
     run_movement(plant, _traj(2.5, 5), PD.scaled(4.0), m, learn=True)
     assert m.revivals == []
+
+
+@pytest.mark.parametrize("cls", [SoftmaxMOSAIC, HMMMOSAIC])
+def test_a_copied_model_runs_on_its_own_arrays(cls):
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(4)
+    steps = [Step(x=np.array([0.02 * np.sin(t / 50), 0.35, *rng.normal(0, 0.1, 4), 0.0, 0.0]),
+                  q=np.array([0.5, 1.5]) + 0.01 * t, qd=rng.normal(0, 0.1, 2),
+                  tau_prev=rng.normal(0, 0.5, 2), dt=1e-3) for t in range(40)]
+    m = cls(ARM, 3, seed=1)
+    for s in steps[:20]:
+        m.learn(s, m.feedforward(s) + 0.1)
+    for make in (copy.deepcopy, lambda o: pickle.loads(pickle.dumps(o))):
+        c = make(m)
+        theta = m.modules.theta_i.copy()
+        for s in steps[20:30]:
+            np.testing.assert_array_equal(c.feedforward(s), m.feedforward(s))
+        for s in steps[30:]:
+            c.learn(s, c.feedforward(s) + 0.3)
+        np.testing.assert_array_equal(m.modules.theta_i, theta)  # the copy learned alone
+        assert not np.array_equal(c.modules.theta_i, theta)

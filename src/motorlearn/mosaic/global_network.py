@@ -260,6 +260,13 @@ class GlobalNetworkInverseModel(InverseModelBase):
         net.intercepts_ = [b.copy() for b in self.weights[1::2]]
         return net
 
+    def __getstate__(self) -> dict[str, object]:
+        """Copied and pickled without the compiled functions' state, which points into this
+        model's arrays (a copy builds its own on first use)."""
+        state = self.__dict__.copy()
+        state["_kernels_cache"] = None
+        return state
+
     def size(self) -> int:
         """Number of weights and biases."""
         return int(sum(w.size for w in self.weights))

@@ -340,6 +340,13 @@ class SoftmaxMOSAIC(InverseModelBase):
     def _on_revive(self, dead: int, donor: int) -> None:
         """Hook for subclasses (HMM-MOSAIC resets the revived module's transitions)."""
 
+    def __getstate__(self) -> dict[str, object]:
+        """Copied and pickled without the compiled functions' state, which points into this
+        model's arrays (a copy builds its own on first use)."""
+        state = self.__dict__.copy()
+        state["_kernels_cache"] = None
+        return state
+
     def size(self) -> int:
         """Number of modules."""
         return self.n_modules
