@@ -2,10 +2,10 @@
 perceptron's forward pass, its minibatch Adam step, and the learner's two functions of the C
 contract (``motorlearn/learning/contract.h``).
 
-The minibatch gradients' matrix products are BLAS calls (dgemm, or dgemv/ddot where a factor is
-a vector), made through SciPy's BLAS (``scipy.linalg.cython_blas``, found at import), with the
-operands in the order and layout of a row-major product ``out = x @ y``: column-major
-``dgemm('n', 'n', n, m, k, 1, y, n, x, k, 0, out, n)``.
+The minibatch gradients' matrix products are BLAS calls (dgemm, or dgemv/ddot where a factor
+is a vector), made through SciPy's BLAS (``scipy.linalg.cython_blas``, found on first use),
+with the operands in the order and layout of a row-major product ``out = x @ y``:
+column-major ``dgemm('n', 'n', n, m, k, 1, y, n, x, k, 0, out, n)``.
 """
 
 from cpython.pycapsule cimport PyCapsule_GetName, PyCapsule_GetPointer
@@ -38,9 +38,14 @@ cdef void *_blas(str name) except NULL:
     return PyCapsule_GetPointer(cap, PyCapsule_GetName(cap))
 
 
-_dgemm = <dgemm_t>_blas("dgemm")
-_dgemv = <dgemv_t>_blas("dgemv")
-_ddot = <ddot_t>_blas("ddot")
+cdef int _load_blas() except -1:
+    """SciPy's BLAS functions, found on first use (importing SciPy's linalg takes a while)."""
+    global _dgemm, _dgemv, _ddot
+    if _dgemm == NULL:
+        _dgemv = <dgemv_t>_blas("dgemv")
+        _ddot = <ddot_t>_blas("ddot")
+        _dgemm = <dgemm_t>_blas("dgemm")
+    return 0
 
 # the integer state (the layout of ``GlobalNetworkInverseModel._ipar``)
 cdef enum:
@@ -271,6 +276,7 @@ cdef class _NetArrays:
     cdef list _scratch
 
     def __init__(self, w1, b1, w2, b2, w3, b3, m, v, Py_ssize_t rows):
+        _load_blas()
         cdef double[:, ::1] w1v = w1, w2v = w2, w3v = w3
         cdef double[::1] b1v = b1, b2v = b2, b3v = b3, mv = m, vv = v
         cdef Py_ssize_t n_in = w1v.shape[0], h1n = w1v.shape[1], h2n = w2v.shape[1]

@@ -34,7 +34,7 @@ cdef void *_blas(str name) except NULL:
     return PyCapsule_GetPointer(cap, PyCapsule_GetName(cap))
 
 
-cdef ddot_t _ddot = <ddot_t>_blas("ddot")
+cdef ddot_t _ddot = NULL
 
 # the float and integer parameters (the layout of ``SoftmaxMOSAIC._fpar`` / ``._ipar``)
 cdef enum:
@@ -268,6 +268,9 @@ cdef class MosaicKernels:
     def __init__(self, par, theta_f, cov_f, theta_i, cov_i, log_transmat, lam, sq_err,
                  phi_act, phi_d, u, tau, q_prev, qd_prev, tau_act, phi_tmp, fpar, ipar, mass,
                  werr, recent, buffer):
+        global _ddot
+        if _ddot == NULL:  # SciPy's BLAS, found on first use (importing it takes a while)
+            _ddot = <ddot_t>_blas("ddot")
         n = theta_f.shape[0]
         p = N_FEATURES
         if not (isinstance(ipar, np.ndarray) and ipar.dtype == np.int64
