@@ -76,31 +76,42 @@ cdef void arm_coriolis(const double *par, double q2, double qd1, double qd2,
 
 cdef void arm_terms(const double *par, double q1, double q2, double qd1, double qd2,
                     ArmTerms *t) noexcept nogil:
-    """Every term of eq. 2.1 at one state, into ``t``."""
-    cdef double j[4]
-    cdef double d[4]
-    cdef double m[3]
-    cdef double c[4]
-    arm_fk(par, q1, q2, &t.px, &t.py)
-    arm_jacobian(par, q1, q2, j)
-    arm_jacobian_dot(par, q1, q2, qd1, qd2, d)
-    arm_inertia(par, q2, m)
-    arm_coriolis(par, q2, qd1, qd2, c)
-    t.j11 = j[0]
-    t.j12 = j[1]
-    t.j21 = j[2]
-    t.j22 = j[3]
-    t.d11 = d[0]
-    t.d12 = d[1]
-    t.d21 = d[2]
-    t.d22 = d[3]
-    t.i11 = m[0]
-    t.i12 = m[1]
-    t.i22 = m[2]
-    t.c11 = c[0]
-    t.c12 = c[1]
-    t.c21 = c[2]
-    t.c22 = c[3]
+    """Every term of eq. 2.1 at one state, into ``t``: what :func:`arm_fk`,
+    :func:`arm_jacobian`, :func:`arm_jacobian_dot`, :func:`arm_inertia` and
+    :func:`arm_coriolis` compute, with the same operations, each sine and cosine once."""
+    cdef double l1 = par[0]
+    cdef double l2 = par[1]
+    cdef double lc1 = par[2]
+    cdef double lc2 = par[3]
+    cdef double m1 = par[4]
+    cdef double m2 = par[5]
+    cdef double c1 = cos(q1)
+    cdef double s1 = sin(q1)
+    cdef double c12 = cos(q1 + q2)
+    cdef double s12 = sin(q1 + q2)
+    cdef double c2 = cos(q2)
+    cdef double w12 = qd1 + qd2
+    cdef double a1 = par[6] + par[7] + m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2)
+    cdef double a2 = m2 * l1 * lc2
+    cdef double a3 = par[7] + m2 * lc2 * lc2
+    cdef double h = par[5] * par[0] * par[3] * sin(q2)
+    t.px = par[8] + par[0] * c1 + par[1] * c12
+    t.py = par[9] + par[0] * s1 + par[1] * s12
+    t.j11 = -l1 * s1 - l2 * s12
+    t.j12 = -l2 * s12
+    t.j21 = l1 * c1 + l2 * c12
+    t.j22 = l2 * c12
+    t.d11 = -l1 * c1 * qd1 - l2 * c12 * w12
+    t.d12 = -l2 * c12 * w12
+    t.d21 = -l1 * s1 * qd1 - l2 * s12 * w12
+    t.d22 = -l2 * s12 * w12
+    t.i11 = a1 + 2.0 * a2 * c2
+    t.i12 = a3 + a2 * c2
+    t.i22 = a3
+    t.c11 = -h * qd2
+    t.c12 = -h * (qd1 + qd2)
+    t.c21 = h * qd1
+    t.c22 = 0.0
 
 
 cdef bint arm_ik(const double *par, double px, double py, double elbow_sign, double *q1,
