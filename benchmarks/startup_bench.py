@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     clone, venv, work = base / "clone", base / "venv", base / "work"
     work.mkdir(exist_ok=True)
     env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "VIRTUAL_ENV")}
+           if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env["MPLBACKEND"] = "Agg"
     rows: list[tuple[str, float, str]] = []
     figures: dict[str, float] = {}

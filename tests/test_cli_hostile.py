@@ -745,9 +745,8 @@ def _motorlearn(*args: str, timeout: float) -> tuple[int, str, str, float]:
 
 @pytest.fixture(scope="module")
 def startup() -> float:
-    """Seconds `motorlearn sweep --help` takes here: importing the package (numba's kernels
-    loaded from its cache); a bound of "N s" is N s beyond it (counted twice, for the load of
-    a shared machine)."""
+    """Seconds `motorlearn sweep --help` takes here (starting Python, importing the package); a
+    bound of "N s" is N s beyond it (counted twice, for the load of a shared machine)."""
     code, _, _, wall = _motorlearn("sweep", "--help", timeout=300)
     assert code == 0
     return 2 * wall

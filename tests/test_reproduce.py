@@ -69,7 +69,7 @@ def test_results_keys(run_dir):
     assert len(res["curves"]["force_field"]["train_nmse"]) == 2
     assert res["seed"] == 11 and res["config"]["seed"] == 11
     assert res["config"]["objects"]["n_epochs"] == 2
-    assert {"motorlearn", "numpy", "numba", "scipy", "matplotlib", "python"} <= set(res["versions"])
+    assert {"motorlearn", "numpy", "scipy", "matplotlib", "python"} <= set(res["versions"])
     assert len(res["curves"]["object1"]["eval_nmse"]) == 2
     assert set(res["claims"]) >= {"object1_pd_im_ratio", "force_field_nmse_fall"}
     # PD alone in the field hooks clockwise (to the right of the reach)

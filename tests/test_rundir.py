@@ -280,10 +280,9 @@ def test_real_runs_killed_concurrent_and_interrupted(tmp_path):
 
 
 @pytest.mark.slow
-def test_real_runs_interrupted_as_they_load_their_kernels_all_exit_130(tmp_path):
-    """Interrupted just after taking the lock, while numba loads the kernels from its cache:
-    before interrupts were kept out of llvmlite and numba's lock, 3 of 92 such runs hung or
-    crashed (a held llvmlite lock, a segmentation fault)."""
+def test_real_runs_interrupted_just_after_their_lock_all_exit_130(tmp_path):
+    """Interrupted 0 to 0.1 s after taking the lock (loading, configuring, the first
+    movements): every run exits 130 with the earlier run intact, none hangs."""
     out = tmp_path / "out"
     write_run(out, "old", names=("results.json",))
     old = {p.name: p.read_bytes() for p in out.iterdir()}

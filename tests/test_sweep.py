@@ -17,7 +17,6 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from motorlearn import interrupts
 from motorlearn.cli import main
 from motorlearn.experiments.config import config_from_dict, load_config
 from motorlearn.interrupts import catching_interrupts
@@ -26,7 +25,7 @@ from motorlearn.sweep.jobs import ReproduceKind, execute
 from motorlearn.sweep.spec import parse_seeds, parse_set, parse_values
 from motorlearn.sweep.stats import bootstrap_ci, wilson_interval
 from motorlearn.sweep.table import flatten
-from test_interrupts import swallow_an_interrupt
+from test_interrupts import press_ctrl_c
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = Path(__file__).parent / "data" / "sweep_tiny.toml"
@@ -51,8 +50,8 @@ def _stable(rows: list[dict]) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def cluster():
-    """A LocalCluster of 2 single-threaded worker processes on 127.0.0.1; numba's on-disk
-    cache warmed in this process first, so that the workers load the kernels, not compile."""
+    """A LocalCluster of 2 single-threaded worker processes on 127.0.0.1 (one job run in this
+    process first, as a check that the tiny configuration runs)."""
     assert execute("reproduce", load_config(TINY)).status == "ok"
     with dask_client(2) as client:
         yield client.scheduler.address
@@ -148,22 +147,21 @@ def test_a_worker_killed_mid_sweep_gives_the_same_complete_table(cluster, refere
     assert _stable(rows) == _stable(reference[1])
 
 
-def test_a_ctrl_c_a_finaliser_swallowed_still_stops_the_sweep(cluster, tmp_path, monkeypatch):
-    """The interrupt lands in a finaliser after the first finished job: the sweep stops at
-    its next batch (KeyboardInterrupt) with the finished rows kept, instead of running on.
-    The handler's retry is put off, so that what stops the sweep is its own check."""
-    monkeypatch.setattr(interrupts, "RETRY_S", 3600.0)
-    swallowed = []
+def test_a_ctrl_c_stops_the_sweep_with_the_finished_rows_kept(cluster, tmp_path):
+    """The interrupt arrives after the first finished job: the handler only remembers it, and
+    the sweep stops while the next jobs run (KeyboardInterrupt) with the finished rows kept,
+    instead of running on."""
+    pressed = []
 
     def interrupt_once(job, row, client):
-        if not swallowed:
-            swallow_an_interrupt()  # no exception reaches the sweep...
-            swallowed.append(job.index)
+        if not pressed:
+            press_ctrl_c()  # no exception reaches the sweep here...
+            pressed.append(job.index)
 
     with catching_interrupts(), pytest.raises(KeyboardInterrupt):
         run_sweep(_spec(), tmp_path, scheduler=cluster, progress=False, on_row=interrupt_once,
                   figures=False)
-    assert swallowed  # ...but it stopped the sweep
+    assert pressed  # ...but it stopped the sweep
     assert 1 <= len(_table(tmp_path)) < N_JOBS
 
 

@@ -57,7 +57,7 @@ def test_a_wheel_installed_in_a_fresh_venv_reproduces_from_another_directory(tmp
                                 "['purelib'])"], check=True, capture_output=True, text=True)
                 .stdout.strip())
     (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     # --ignore-installed: the dependencies' site-packages holds this checkout's editable
     # install, which pip would otherwise take for the package already installed
     subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q",

@@ -24,10 +24,11 @@ Exit 1 also ends a run whose output was written but part of which failed: ``comp
 ``sweep`` returns 1 when some jobs failed or were refused as infeasible (their rows say why).
 The README's table of exit codes gives the meaning of each code for each subcommand.
 
-A Ctrl-C or SIGTERM is never lost, and never raised inside llvmlite or numba's compiler lock
-(:mod:`motorlearn.interrupts`): one that a finaliser swallowed still stops the run before its
-output folder is swapped in, and any error raised after it is reported as the interrupt
-(exit 130, or 143 for SIGTERM), since the run was stopped by the user.
+A Ctrl-C or SIGTERM sets a flag that the run checks at its boundaries (every movement, every
+batch of jobs, every evaluation of a fit, the commit of a run folder; :mod:`motorlearn.interrupts`),
+so it is never lost and never breaks a run between two statements that belong together; any
+error raised after it is reported as the interrupt (exit 130, or 143 for SIGTERM), since the
+user asked the run to stop.
 
 ``--debug`` adds the traceback to any of them. A closed or failing standard output or error
 (``>&-``, a closed pipe, ``/dev/full``) never gives a traceback: output that cannot be written
@@ -323,12 +324,11 @@ def _run(argv: list[str], err: Any) -> int:
         run_ended()
         return 0 if code is None else int(code)
     except BaseException as exc:  # the one place errors become exit codes
-        run_ended()  # (no retried interrupt lands in the report below)
+        run_ended()  # (no later signal changes the report below)
         _close_progress_bars()
         # Any error raised after a Ctrl-C is reported as the interrupt: the user asked the run
-        # to stop, and what an interrupt breaks on its way out is not a bug to report (one
-        # raised inside numba, just after a run took its folder's lock, ended in a KeyError
-        # from numba). --debug still shows the traceback of what was raised.
+        # to stop, and what breaks on its way out is not a bug to report. --debug still shows
+        # the traceback of what was raised.
         code, text = classify(interruption() if interrupted() else exc, command)
         if debug:
             _say(err, "".join(traceback.format_exception(exc)).rstrip())

@@ -83,7 +83,7 @@ RECORD_FLOATS = 36
 TRAJECTORY_FLOATS = 11
 """8-byte values per sample of a desired trajectory (t, p, v, a and the joint targets)."""
 BASE_MEMORY = 400 * 2**20
-"""Python, NumPy, numba and matplotlib loaded [bytes]."""
+"""Python, NumPy, SciPy and matplotlib loaded, with the compiled core (an upper bound) [bytes]."""
 RUN_SUMMARY_BYTES = 200_000
 """What `compare` keeps of one architecture × seed after it finished (curves, trace) [bytes]."""
 PARADIGM_TRIAL_BYTES = 6 * 1024

@@ -32,7 +32,7 @@ def versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
     out = {}
-    for dist in ("motorlearn", "numpy", "numba", "scipy", "matplotlib", "tqdm", "scikit-learn"):
+    for dist in ("motorlearn", "numpy", "scipy", "matplotlib", "tqdm", "scikit-learn"):
         try:
             out[dist] = version(dist)
         except PackageNotFoundError:

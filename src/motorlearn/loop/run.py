@@ -40,6 +40,7 @@ import numpy as np
 
 from motorlearn.environment.base import Environment
 from motorlearn.errors import PlantDiverged
+from motorlearn.interrupts import raise_if_interrupted
 from motorlearn.learning.compiled import (
     STEP_DT,
     STEP_Q,
@@ -176,6 +177,7 @@ def run_movement(
     An exception raised by the model's methods, or set by its compiled functions with
     ``ERROR``, stops the movement and is raised here (the plant is left as for PlantDiverged).
     """
+    raise_if_interrupted()  # a Ctrl-C stops the run between movements
     if learn and model is None:
         raise ValueError("learn: learning needs a model, got model=None")
     tau_f = float(force_filter_tau)

@@ -31,6 +31,7 @@ import numpy as np
 from scipy import optimize
 
 from motorlearn.errors import ConfigError
+from motorlearn.interrupts import raise_if_interrupted
 from motorlearn.memory.coin import COIN
 from motorlearn.memory.paradigm import trial_sequence
 from motorlearn.memory.state_space import (
@@ -235,6 +236,7 @@ def _fit_state_space(cls, seq, y, obs, params, fixed, bounds) -> FitResult:
         return multi_rate_kernel(A, B, np.zeros(k_states), f, ch, states, err)
 
     def residuals(theta: np.ndarray) -> np.ndarray:
+        raise_if_interrupted()  # a Ctrl-C stops the fit between two evaluations
         return output(theta)[obs] - y[obs]
 
     starts = [np.clip([base[nm] for nm in names], lo, hi)]
@@ -298,6 +300,7 @@ def _fit_coin(seq, y, obs, params, fixed, bounds, method, runs, seed, grid_point
     cache: dict[tuple[float, ...], float] = {}
 
     def negll(theta: np.ndarray) -> float:
+        raise_if_interrupted()  # a Ctrl-C stops the fit between two evaluations
         key = tuple(float(v) for v in theta)
         if key not in cache:
             p = dict(base)

@@ -2,8 +2,8 @@
 
 :func:`dask_client` gives a client on an existing cluster (``scheduler="tcp://host:8786"``) or
 on a :class:`distributed.LocalCluster` of this machine's cores that it starts and stops: one
-single-threaded worker process per core, bound to 127.0.0.1, no dashboard, numba limited to
-one thread per worker (the workers are the parallelism). :func:`run_unordered` submits one task
+single-threaded worker process per core, bound to 127.0.0.1, no dashboard, LWPR's parallel
+kernels limited to one thread per worker (the workers are the parallelism). :func:`run_unordered` submits one task
 per item and yields each outcome as it finishes.
 
 Lost workers: a worker process that dies mid-task (killed, out of memory) has its task rerun on
@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from motorlearn.errors import ConfigError
+from motorlearn.interrupts import raise_if_interrupted
 
 __all__ = [
     "ALLOWED_FAILURES",
@@ -52,6 +53,9 @@ __all__ = [
 ALLOWED_FAILURES = 3
 """Worker deaths a task may cause before it is declared lost (Dask's default)."""
 DEFAULT_RETRIES = 2
+
+POLL_S = 0.05
+"""Seconds between two looks at the jobs' progress (and at a pending Ctrl-C) while they run."""
 """Reruns of a task that raised (submit's ``retries``)."""
 SCHEDULER_TIMEOUT_S = 5.0
 """Time an existing scheduler has to accept the connection and answer who it is [s]."""
@@ -270,8 +274,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
         kwargs: dict[str, Any] = {}
         if processes:
-            # numba's thread pool inside each worker would compete with the other workers
-            kwargs["env"] = {"NUMBA_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+            # LWPR's threads inside each worker would compete with the other workers
+            kwargs["env"] = {"MOTORLEARN_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
             kwargs["death_timeout"] = "30s"  # orphaned workers exit if this process is killed
             kwargs["preload"] = ["motorlearn.parallel._worker"]  # Ctrl-C is the client's
         # no dashboard; the scheduler's HTTP endpoint (health, metrics) on a free local port,
@@ -314,8 +318,14 @@ def run_batches(client: Any, fn: Callable[..., Any], items: Sequence[tuple[Any, 
     futures = [client.submit(fn, *item, key=f"{name}-{i}-{token}", pure=False, retries=retries)
                for i, item in enumerate(items)]
     index = {f.key: i for i, f in enumerate(futures)}
+    pending = as_completed(futures)
     try:
-        for done in as_completed(futures).batches():
+        while not pending.is_empty():
+            done = pending.next_batch(block=False)
+            if not done:  # (a Ctrl-C is acted on while the jobs run, not at the next one's end)
+                raise_if_interrupted()
+                time.sleep(POLL_S)
+                continue
             batch = []
             for fut in done:
                 if fut.status == "finished":
