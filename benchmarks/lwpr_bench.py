@@ -1,4 +1,4 @@
-"""Speed and memory of the LWPR core: µs per update / prediction, JIT compile time, memory.
+"""Speed and memory of the LWPR core: µs per update / prediction, start-up time, memory.
 
 Tasks
 - cross: the 2-D cross of notes/lwpr.md, reference MATLAB settings (init_D = 25 I,
@@ -21,10 +21,9 @@ pass of every update and prediction, written the way one would in plain numpy; a
 ``dot`` = one numpy matrix-vector product of the same size (K·n x n). Ratios < 1 mean
 the LWPR call is cheaper than that plain-numpy pass.
 
-JIT: the one-time compile cost is measured in fresh subprocesses: import + first
+Start-up: a fresh subprocess imports the package and makes the first
 update/partial_fit/predict/predict_jacobian (serial and, on a large 2-output 8-D model,
-the thread-parallel kernels) with an empty NUMBA_CACHE_DIR (cold) and
-again with the cache that run wrote (warm). Memory: tracemalloc peak while the 8-D
+the thread-parallel kernels): the wait of a new process (the core is compiled at install). Memory: tracemalloc peak while the 8-D
 model grows, the size of its state_bytes(), and the process peak RSS.
 
 The C library's figures (1.8 µs per update on cross, ~400 µs per update in 8-D with
@@ -41,7 +40,6 @@ import os
 import resource
 import subprocess
 import sys
-import tempfile
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -211,7 +209,7 @@ def warm_up() -> None:
         m.predict_jacobian(X[0])
 
 
-JIT_SCRIPT = r"""
+STARTUP_SCRIPT = r"""
 import time
 t0 = time.perf_counter()
 import numpy as np
@@ -229,14 +227,9 @@ print(f"{t_import:.4f} {time.perf_counter() - t0:.4f}")
 """
 
 
-def jit_times(cache_dir: str | None) -> tuple[float, float]:
-    env = dict(os.environ)
-    if cache_dir is not None:
-        env["NUMBA_CACHE_DIR"] = cache_dir
-    env.pop("NUMBA_DISABLE_JIT", None)
+def startup_times() -> tuple[float, float]:
     out = subprocess.run(
-        [sys.executable, "-c", JIT_SCRIPT],
-        env=env,
+        [sys.executable, "-c", STARTUP_SCRIPT],
         capture_output=True,
         text=True,
         check=True,
@@ -376,27 +369,16 @@ def main(argv: list[str] | None = None) -> int:
         peak_rss_mib=rss_mb,
     )
 
-    # ---- JIT compile time, fresh subprocesses
+    # ---- start-up of a new process
     print(
-        "\nJIT (fresh subprocess: import + first update/partial_fit/predict/jacobian, "
-        "3 configurations)"
+        "\nStart-up (fresh subprocess: import + first update/partial_fit/predict/jacobian, "
+        "4 configurations)"
     )
-    print(f"(in this process: warm-up of all kernels took {warm_s:.2f} s)")
-    print(f"{'cache':24s} {'import s':>9s} {'total s':>8s}")
-    jit: dict[str, Any] = {}
-    if quick:
-        ti, tt = jit_times(None)
-        print(f"{'current (--quick)':24s} {ti:9.2f} {tt:8.2f}")
-        jit["current"] = (ti, tt)
-    else:
-        with tempfile.TemporaryDirectory(prefix="numba-cache-") as d:
-            ti, tt = jit_times(d)
-            print(f"{'cold (empty cache dir)':24s} {ti:9.2f} {tt:8.2f}")
-            jit["cold"] = (ti, tt)
-            ti, tt = jit_times(d)
-            print(f"{'warm (cache from above)':24s} {ti:9.2f} {tt:8.2f}")
-            jit["warm"] = (ti, tt)
-    results["jit"] = jit
+    print(f"(in this process: the first call of every entry point took {warm_s:.2f} s)")
+    print(f"{'':24s} {'import s':>9s} {'total s':>8s}")
+    ti, tt = startup_times()
+    print(f"{'new process':24s} {ti:9.2f} {tt:8.2f}")
+    results["startup"] = {"import_s": ti, "total_s": tt}
     if args.json:
         write_json(args.json, results)
     return 0

@@ -1,7 +1,7 @@
 """Learners of inverse dynamics and the feedback-error-learning rule that trains them.
 
 ``FeedbackErrorLearning`` (eq. 2.5) and ``LWPRInverseModel`` (the paper's model) are loaded
-on first use, so that importing the learner contract does not compile LWPR's kernels.
+on first use, so that importing the learner contract loads no more than it needs.
 """
 
 from typing import Any
