@@ -32,6 +32,17 @@ from cpython.ref cimport PyObject
 
 from motorlearn.lwpr import _layout
 
+# The module is optimised at -O3 (setup.py's flags otherwise: no fast-math, no FP
+# contraction, so every operation still rounds as written and every reduction keeps its
+# order), for its interprocedural constant propagation: the update specialised for the input
+# dimensions of submodel_update's constant calls.
+cdef extern from *:
+    """
+    #if defined(__GNUC__) && !defined(__clang__) && defined(__OPTIMIZE__)
+    #pragma GCC optimize ("O3", "fp-contract=off")
+    #endif
+    """
+
 # return codes of the entry points
 OK = LWPR_OK
 BAD_X = LWPR_BAD_X
@@ -1296,6 +1307,20 @@ cdef double rf_update(double *row, int64_t *irow, const Lay *L, Py_ssize_t k, do
 cdef double submodel_update(double *row, int64_t *irow, const double *hp, const double *xn,
                             double yn, Py_ssize_t n, double *aq, double *ak, double *ws,
                             bint cached, const double *ypc, bint yp_cached) noexcept nogil:
+    """:func:`submodel_update_n`, with n a constant for the arm's inverse models (8 inputs,
+    6 without the force): the compiler then specialises the update for that n (unrolled
+    loops over the inputs, folded offsets; the same arithmetic in the same order)."""
+    if n == 8:
+        return submodel_update_n(row, irow, hp, xn, yn, 8, aq, ak, ws, cached, ypc, yp_cached)
+    if n == 6:
+        return submodel_update_n(row, irow, hp, xn, yn, 6, aq, ak, ws, cached, ypc, yp_cached)
+    return submodel_update_n(row, irow, hp, xn, yn, n, aq, ak, ws, cached, ypc, yp_cached)
+
+
+cdef inline double submodel_update_n(double *row, int64_t *irow, const double *hp,
+                                     const double *xn, double yn, Py_ssize_t n, double *aq,
+                                     double *ak, double *ws, bint cached, const double *ypc,
+                                     bint yp_cached) noexcept nogil:
     """One update of a sub-model (one output); returns the prediction.
 
     Every RF with w > update_cutoff is updated, in index order (:func:`rf_update`); a new RF
@@ -1786,9 +1811,19 @@ cdef bint lwpr_predict_one(const LWPRBuffers *m, const double *x, double cutoff,
     the batch prediction (fill NaN, no confidence) with no allocation (the activations go to
     the model's scratch, where they stay as the prediction cache, ``PC_VALID``, for an update
     of the same x). False, nothing written, if x is not finite. It uses the model's scratch,
-    as an update does: not for two calls at once on one model."""
+    as an update does: not for two calls at once on one model. (n a constant for the arm's
+    inverse models, as in :func:`submodel_update`.)"""
+    cdef Py_ssize_t n = <Py_ssize_t>m.hp[HP_N_IN]
+    if n == 8:
+        return predict_one_n(m, x, cutoff, y, 8)
+    if n == 6:
+        return predict_one_n(m, x, cutoff, y, 6)
+    return predict_one_n(m, x, cutoff, y, n)
+
+
+cdef inline bint predict_one_n(const LWPRBuffers *m, const double *x, double cutoff, double *y,
+                               Py_ssize_t n) noexcept nogil:
     cdef const double *hp = m.hp
-    cdef Py_ssize_t n = <Py_ssize_t>hp[HP_N_IN]
     cdef Py_ssize_t n_out = <Py_ssize_t>hp[HP_N_OUT]
     cdef Py_ssize_t a_in = HP_BASE
     cdef Py_ssize_t a_out = HP_BASE + n
