@@ -754,3 +754,27 @@ def test_without_forgetting_the_default_rules_still_adapt() -> None:
     d_ref = ref.rfs(0).D
     assert np.all(d_ref == d_ref[0]) and np.allclose(d_ref[0], 4.0 * np.eye(2))
     assert not np.allclose(ours.rfs(0).D, 4.0 * np.eye(2))  # metrics adapted
+
+
+def test_one_sample_methods_take_only_native_float64_vectors() -> None:
+    """ModelBuffers.update1 / predict1 read the vectors' memory directly when they are native
+    float64 numpy vectors of the right lengths (numpy's array layout checked at import) and
+    do nothing (NOT_VECTORS) for anything else; the model's checked path then converts."""
+    assert K._check_array_head()
+    m = LWPR(2, 2, init_D=20.0)
+    b = m.buffers
+    x, y, out = np.array([0.1, 0.2]), np.array([1.0, 2.0]), np.empty(2)
+    ro = out.copy()
+    ro.flags.writeable = False
+    before = m.state_bytes()
+    for args in ((list(x), y, out), (x.astype(">f8"), y, out), (x[:1], y, out),
+                 (np.repeat(x, 2)[::2], y, out), (x, y.astype(np.float32), out), (x, y, ro),
+                 (x.reshape(1, 2), y, out)):  # fmt: skip
+        assert b.update1(*args) == K.NOT_VECTORS
+        if args[0] is not x or args[2] is not out:
+            assert b.predict1(args[0], 0.001, args[2]) == K.NOT_VECTORS
+    assert m.state_bytes() == before
+    assert b.update1(x, y, out) == K.OK and m.n_data == 1
+    assert b.predict1(np.array([np.nan, 0.0]), 0.001, out) == 0
+    assert b.predict1(x, 0.001, out) == 1
+    assert np.array_equal(out, m.predict(list(x)))
