@@ -774,7 +774,9 @@ def test_one_sample_methods_take_only_native_float64_vectors() -> None:
         if args[0] is not x or args[2] is not out:
             assert b.predict1(args[0], 0.001, args[2]) == K.NOT_VECTORS
     assert m.state_bytes() == before
-    assert b.update1(x, y, out) == K.OK and m.n_data == 1
+    for t in range(40):  # (until the RF at x is trustworthy)
+        assert b.update1(x + 0.01 * np.sin(t), y, out) == K.OK
+    assert m.n_data == 40
     assert b.predict1(np.array([np.nan, 0.0]), 0.001, out) == 0
-    assert b.predict1(x, 0.001, out) == 1
+    assert b.predict1(x, 0.001, out) == 1 and np.isfinite(out).all()
     assert np.array_equal(out, m.predict(list(x)))
