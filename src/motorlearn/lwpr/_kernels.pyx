@@ -1621,7 +1621,24 @@ cdef void predict_rows(const double *row, const int64_t *irow, const double *xn_
                        bint diag_only, double *Y, double *CONF, double *MAXW, bint want_conf,
                        Py_ssize_t t0, Py_ssize_t t1, double *work) noexcept nogil:
     """Rows t0 <= t < t1 of output o (normalised units; ``predict_finish`` scales them).
-    ``work``: scratch of ``predict_work_len(n, K)`` doubles."""
+    ``work``: scratch of ``predict_work_len(n, K)`` doubles. (n a constant for the arm's
+    inverse models, as in :func:`submodel_update`.)"""
+    if n == 8:
+        predict_rows_n(row, irow, xn_all, o, 8, n_out, cutoff, kind, diag_only, Y, CONF, MAXW,
+                       want_conf, t0, t1, work)
+    elif n == 6:
+        predict_rows_n(row, irow, xn_all, o, 6, n_out, cutoff, kind, diag_only, Y, CONF, MAXW,
+                       want_conf, t0, t1, work)
+    else:
+        predict_rows_n(row, irow, xn_all, o, n, n_out, cutoff, kind, diag_only, Y, CONF, MAXW,
+                       want_conf, t0, t1, work)
+
+
+cdef inline void predict_rows_n(const double *row, const int64_t *irow, const double *xn_all,
+                                Py_ssize_t o, Py_ssize_t n, Py_ssize_t n_out, double cutoff,
+                                int kind, bint diag_only, double *Y, double *CONF, double *MAXW,
+                                bint want_conf, Py_ssize_t t0, Py_ssize_t t1,
+                                double *work) noexcept nogil:
     cdef Py_ssize_t K = irow[I_NRFS]
     cdef Py_ssize_t cap = irow[I_CAP]
     cdef Lay L
