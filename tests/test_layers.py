@@ -59,6 +59,6 @@ def test_layering():
     for pkg in ("learning", "lwpr", "mosaic"):
         assert not edges.get(pkg, set()) & {"simulation", "loop", "experiments", "cli"}, pkg
     # the loop sits above the plant, the controller and the learners (and the desired
-    # trajectories it follows)
+    # trajectories it follows); every movement is a boundary where a Ctrl-C stops the run
     assert edges["loop"] <= {"simulation", "control", "learning", "environment", "errors",
-                             "trajectory"}  # fmt: skip
+                             "trajectory", "interrupts"}  # fmt: skip
