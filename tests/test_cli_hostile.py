@@ -1014,3 +1014,26 @@ def test_a_repeated_set_key_is_refused_naming_it(tmp_path, startup):
                                   "--out", str(out), timeout=startup + 30)
     _one_line_error(code, err, "--set", "lwpr.h", "twice")
     assert not out.exists()
+
+
+def test_phenomena_workers_are_capped_at_the_cores_and_the_jobs(monkeypatch, capsys):
+    """``phenomena --workers 1000`` starts at most one worker process per core and per job."""
+    import contextlib
+
+    from motorlearn import parallel
+    from motorlearn.paradigms import scorecard
+
+    started = []
+
+    @contextlib.contextmanager
+    def fake_client(workers, scheduler=None):
+        started.append(workers)
+        raise RuntimeError("stop here")
+        yield
+
+    monkeypatch.setattr(parallel, "dask_client", fake_client)
+    jobs = [("two_state", None, None)] * 3
+    with pytest.raises(RuntimeError, match="stop here"):
+        scorecard.run_jobs(jobs, 1000)
+    assert started == [min(default_workers(), 3)]
+    assert "--workers 1000: capped" in capsys.readouterr().err

@@ -18,6 +18,7 @@ Writes into the run folder ``out`` (staged and swapped in complete with its ``ma
 from __future__ import annotations
 
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from importlib import resources
@@ -162,8 +163,12 @@ def run_jobs(jobs: list[tuple[str, Paradigm, ScorecardConfig]], workers: int,
             out[i] = _job(*j)
             bar.update(1)
     else:
-        from motorlearn.parallel import TaskError, dask_client, run_unordered
+        from motorlearn.parallel import TaskError, dask_client, local_workers, run_unordered
 
+        if scheduler is None:  # at most one worker process per core and per job
+            workers, note = local_workers(workers, len(jobs))
+            if note is not None:
+                print(f"motorlearn phenomena: {note}", file=sys.stderr)
         with dask_client(workers, scheduler) as client:
             for i, r in run_unordered(client, _job, jobs, name="phenomena"):
                 if isinstance(r, TaskError):
