@@ -14,10 +14,8 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
 @pytest.mark.parametrize(
     ("script", "headers"),
     [
-        pytest.param("lwpr_bench.py", ["operation", "µs/sample", "numpy act.", "Start-up", "memory:"],
-                     marks=pytest.mark.slow),  # (compiles its own kernels: minutes when cold)
-        pytest.param("lwpr_cross.py", ["nMSE med", "mean predictor", "kNN", "(c) cross in 25-D"],
-                     marks=pytest.mark.slow),  # (~90 s on a cold cache: the 2-D and 25-D kernels)
+        ("lwpr_bench.py", ["operation", "µs/sample", "numpy act.", "Start-up", "memory:"]),
+        ("lwpr_cross.py", ["nMSE med", "mean predictor", "kNN", "(c) cross in 25-D"]),
     ],
 )
 def test_benchmark_quick_runs(script, headers, tmp_path):
