@@ -85,7 +85,7 @@ def retention_markdown(rm: dict[str, Any]) -> str:
     lines += [
         "",
         f"Backward transfer (Lopez-Paz & Ranzato 2017; mean over the objects of final − "
-        f"just-trained nMSE, > 0 is forgetting): {b['difference']:+.4g}. Mean ratio final / "
+        f"just-trained nMSE, positive is forgetting): {b['difference']:+.4g}. Mean ratio final / "
         f"just-trained: {b['ratio']:.2f} ({per}).",
     ]
     return "\n".join(lines) + "\n"
