@@ -100,8 +100,8 @@ def choices_made(cfg: Config) -> list[str]:
         "is run under PD alone; for the objects those inputs give eq. 3.5's σ², for the force "
         + ("field the desired reach with the force input the field would produce along it "
            "(F = B_c-rotated v_d), i.e. the data the session is meant to learn, rather than "
-           "the PD-alone reach whose 17 cm hook makes the RFs wide and lets the session "
-           "create only 4-5 new RFs per output (measured; `force_field.session_inputs`)."
+           "the PD-alone reach, whose hook makes the RFs wide and lets the session create "
+           "few new RFs (`force_field.session_inputs`; the notes' finding 4)."
            if ff.session_inputs == "desired" else
            "field the inputs of the PD-alone reach (`force_field.session_inputs`)."),
         f"Objects' spring rest point p0 = {list(o.rest)} m (the OU centre).",
@@ -112,18 +112,18 @@ def choices_made(cfg: Config) -> list[str]:
         "steps. Updating at every 1 ms step makes the network, which fits its newest samples "
         "almost exactly, add τ_FB(t) to τ̂ at the next step: an integral action of gain "
         "K_p/dt on top of the PD loop, far above the PD's stability limit, and learning "
-        "diverges (measured: acceleration nMSE 15-50 after a few seconds, 200+ RFs). In the "
+        "diverges (the notes' finding 1). In the "
         f"force-field session the update period is {cfg.fel.field_update_period} steps "
         "(`fel.field_update_period`): there the trial sequence depends sensitively on it "
         "(see the findings).",
         f"Force normalisation: F_x, F_y in {list(nf.fx)} N instead of Table 2's [-10, 10] N. "
-        "The measured force contains the object's inertial force M p̈ (up to 24 N for object "
-        "3), collinear with the desired acceleration when tracking is good; LWPR's PLS then "
+        "The measured force contains the object's inertial force M p̈, collinear with the "
+        "desired acceleration when tracking is good; LWPR's PLS then "
         "attributes the inertia partly to F, and the one-step loop τ̂ → p̈ → F → τ̂ has a gain "
         "equal to that fraction: with ±10 N it approaches 1 for objects 2 and 3 and "
-        "feedback-error learning diverges (measured), with a wide range the model explains "
+        "feedback-error learning diverges (the notes' finding 2), with a wide range the model explains "
         "inertia by the desired acceleration, which does not generalise across objects and "
-        "costs retention of object 1. The value is the compromise; see the report.",
+        "costs retention of object 1. The value is the compromise (findings 2-3).",
         f"The force fed to the model is the raw measured force (low-pass τ = "
         f"{s.force_filter_tau} s, sensory delay {s.force_delay} s: both configurable, both "
         "0 as the paper describes).",
@@ -170,11 +170,10 @@ def choices_made(cfg: Config) -> list[str]:
 EVALUATION_THREADS = 1
 """Threads that run the reproduction's evaluations (learning off, on snapshots of the model)
 beside the learning; 0 runs every movement in order in one thread. The results are
-bit-identical either way. Measured on this project's 2-core machine when idle
-(``benchmarks/reproduce_bench.py``): the protocol in 2.8 s with one evaluation thread against
-4.3 s in order, the learning movements' real-time factor about the same (200× against 199×);
-on a loaded machine the thread gains nothing and the learning movements it competes with run
-slower."""
+bit-identical either way. One thread is the default because on an idle 2-core machine it
+shortens the protocol without slowing the learning movements; on a loaded machine it gains
+nothing. ``benchmarks/reproduce_bench.py`` measures the protocol's wall time and the learning
+movements' real-time factor."""
 
 
 def reproduction_results(config: Config, *, progress: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -255,7 +254,7 @@ def run_from_cli(args: Any) -> int:
 
     cfg = load_config(args.config, seed=args.seed)
     estimate = check_reproduce(cfg, force=bool(getattr(args, "force", False)))
-    # the files take about 0.8 MiB (measured); refuse a disk with less than 2 MiB free
+    # the files take under 1 MiB; refuse a disk with less than 2 MiB free
     folder = RunFolder(args.out, command="reproduce", outputs=output_files(),
                        min_free_bytes=2 * 2**20)
     progress = not args.quiet  # tqdm also reports sensibly when stderr is a file or a pipe
