@@ -309,9 +309,8 @@ def main(argv: list[str] | None = None) -> int:
     n_time = 100 if quick else 1_000
     X8, Y8 = smooth8(rng8, n_time, args.range8)
     # Each timed copy of the grown model first takes 200 updates, untimed: the first few
-    # hundred updates of a freshly deep-copied 30 MB model run ~15-25% slower (measured:
-    # 123-133 against 106-110 µs per update in the following windows), which is the copy's
-    # cost, not the steady streaming cost the task asks for.
+    # hundred updates of a freshly deep-copied model run slower than the following ones,
+    # which is the copy's cost, not the steady streaming cost the task asks for.
     warm8 = smooth8(np.random.default_rng(88), 200, args.range8)
     rows += time_model("smooth8", model8, X8, Y8, X8[: min(n_time, 500)], repeat, warm8)
     # the same with the core's thread-parallel switch disabled (one thread): does it pay?

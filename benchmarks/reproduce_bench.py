@@ -24,9 +24,8 @@ how many reach 200x (on a shared machine one run says little about the next):
     python benchmarks/reproduce_bench.py --spread 20
 
 With ``--against DIR``, instead `motorlearn reproduce` of this source tree and of another
-checkout (DIR holds its ``src/``: e.g. ``git worktree add DIR 5d729a7``, the code the 200x
-target was set against, reported then at 99x) alternately, each in a fresh process, ``--rounds``
-times after one warm-up run of each; it prints each round's learning real-time factors and
+checkout (DIR holds its ``src/``: e.g. ``git worktree add DIR COMMIT``) alternately, each in
+a fresh process, ``--rounds`` times after one warm-up run of each; it prints each round's learning real-time factors and
 protocol wall times and the spread of their paired ratios:
 
     python benchmarks/reproduce_bench.py --against /tmp/base --rounds 14

@@ -3,7 +3,7 @@
     python benchmarks/sweep_bench.py [--config FILE] [--jobs 8] [--quick] [--json FILE]
 
 For 1 and 2 worker processes (a LocalCluster each, started and warmed before timing: every
-worker has imported motorlearn and loaded the numba cache), the same sweep of ``--jobs`` seeds
+worker has imported motorlearn and its compiled core), the same sweep of ``--jobs`` seeds
 is run with :func:`motorlearn.sweep.run_sweep` (rows written as jobs finish, summary without
 figures). Printed: the makespan (call to last row), the jobs' own time (sum of each job's
 ``wall_s``, measured inside the task), the throughput (jobs/s) and its ratio to 1 worker, and
@@ -33,7 +33,7 @@ SHORT = Path(__file__).resolve().parents[1] / "tests" / "data" / "short.toml"
 
 
 def _warm(client, config) -> None:
-    """Run one job on every worker (imports, numba cache), untimed."""
+    """Run one job on every worker (imports, the compiled core loaded), untimed."""
     workers = list(client.scheduler_info()["workers"])
     futs = [client.submit(execute, "reproduce", config, workers=[w], pure=False,
                           allow_other_workers=False) for w in workers]

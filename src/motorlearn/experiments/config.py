@@ -106,7 +106,8 @@ class NormalisationConfig:
     variances, and the share carried by F is the gain of the one-step loop τ̂ → p̈ → F → τ̂.
     With ±10 N that gain nears 1 for objects 2 and 3 and learning diverges; with ±30 N the
     local models explain inertia by the desired acceleration and object 1 is not retained
-    after objects 2-3 (both measured, see the report). ±18 N is the compromise (choice)."""
+    after objects 2-3 (``experiments/report_notes.md``, findings 2-3). ±18 N is the
+    compromise (choice)."""
     fy: Pair = (-18.0, 18.0)
     """Interaction force y [N] (see ``fx``)."""
     tau_shoulder: Pair = (-10.0, 10.0)
@@ -209,14 +210,15 @@ class ForceFieldConfig:
     reaches_per_epoch: int = 3
     """Reaches per force-field epoch (not stated in the paper); one reach = one trial, so the
     session has ``n_epochs * reaches_per_epoch`` trials. An OU epoch is 20 s of movement, a
-    reach 1.2 s; with 5 single-reach epochs the hook is still 2-10 mm at the last trial at most
-    seeds, with 15 reaches (18 s of movement) it is below 2 mm at seeds 2009, 1-5 (measured)."""
+    reach 1.2 s. 15 reaches (18 s of movement) is the default because the trained hook is then
+    below 2 mm at the tuning seeds, which 5 reaches are not: ``benchmarks/reproduce_bench.py
+    --seeds`` measures the claims per seed (``experiments/report_notes.md``, finding 4)."""
     session_inputs: str = "desired"
     """Inputs whose variances give eq. 3.5's σ² for the force-field session: ``desired`` (the
     desired reach plus the force the field would exert along it, F = B v_d: the data the
     session is meant to learn) or ``pd_reach`` (the inputs measured on the reach under PD
-    alone, whose 17 cm hook gives wide RFs). Measured over seeds 2009, 1-5: ``desired`` gives
-    narrower RFs and 17-23 new RFs per output in the field instead of 4-5 (see the report)."""
+    alone, whose hook gives wide RFs). ``desired`` gives the narrower RFs and the more new RFs
+    in the field (``experiments/report_notes.md``, finding 4)."""
 
 
 @dataclass(frozen=True)
@@ -237,23 +239,21 @@ class LWPRConfig:
     or ``narrowest`` (the smallest over the sessions so far). Read per session, eq. 3.5 makes a
     heavy object's RFs as wide in F as its own force spread, several times a light object's
     whole force range, so that they answer on the light object's inputs; ``narrowest`` keeps
-    every later session's RFs as narrow in F as the lightest object's. Measured on the tuning
-    seeds 2009, 1-3: ``narrowest`` makes object 1's ratio after the field / after its session
-    117-197 (default 38-49) with 943-1071 RFs per output, and the field's hook 5-8 mm: the
-    heavy objects' RFs near F ≈ 0 still answer on object 1, and narrowed in F their local
-    models learn less of the force's effect (see the report's findings). Default: as printed."""
+    every later session's RFs as narrow in F as the lightest object's. ``narrowest`` retains
+    object 1 worse than the default, with several times the RFs, and fails the field's claims:
+    the heavy objects' RFs near F ≈ 0 still answer on object 1, and narrowed in F their local
+    models learn less of the force's effect (``experiments/report_notes.md``, finding 7). Default: as printed."""
     force_sigma_max: float = 0.0
     """Upper bound of σ of the force inputs in eq. 3.5 [N] (0: none): a fixed force scale
-    beyond which no session's RFs are wider in F. Measured on the tuning seeds 2009, 1-3:
-    1.2 N gives object 1's ratio 83-165 and 374-411 RFs, 2.4 N 54-60 and 186-214 RFs (default
-    38-49, 172 RFs at seed 2009); with an update cutoff of 0.1 the ratio is 8.7-20 but the
-    field's trained hook 5-12 mm (see the report's findings). Default: no cap."""
+    beyond which no session's RFs are wider in F. A cap retains object 1 worse than none and
+    multiplies the RFs; with an update cutoff of 0.1 it retains better but fails the field's
+    claims (``experiments/report_notes.md``, finding 7). Default: no cap."""
     init_alpha: float = 50.0
     """Learning rate of the distance metric (reference default)."""
     update_D: bool = False
     """Adapt the distance metric by gradient descent (reference default: on). Off: the paper
     defines the metric by eq. 3.5 and mentions no adaptation, and with it on the metrics drift
-    under feedback-error learning's non-stationary targets (measured: retention and held-out
+    under feedback-error learning's non-stationary targets (retention and the held-out
     evaluations of object 3 become unstable)."""
     diag_only: bool = True
     """Diagonal distance metric (eq. 3.5 is diagonal)."""
@@ -265,7 +265,7 @@ class LWPRConfig:
     """Initial forgetting factor (reference default 0.999). With one update every 10 ms an RF
     then remembers about 1 s of its own data, so it follows the feedback-error targets as the
     error shrinks; with 0.999 the first, large-error trials of the force field dominate for
-    tens of trials (measured: the hook plateaus at ~1 cm). With ``forget_by_activation`` it is
+    tens of trials and the hook plateaus near 1 cm. With ``forget_by_activation`` it is
     per unit of activation (0.97 gives an RF at w ≈ 1/3 about the same memory)."""
     final_lambda: float = 0.99999
     """Final forgetting factor (reference default)."""
@@ -279,16 +279,15 @@ class LWPRConfig:
     one session the force input is nearly collinear with the desired acceleration, so a local
     model with few projections splits the object's inertia between the two; more projections
     (0.95) bring the heavy objects' ∂τ̂/∂F close to the arm's Jᵀ but do not keep object 1
-    (measured on the tuning seeds; see the report's findings)."""
+    (``experiments/report_notes.md``, finding 8)."""
     forget_by_activation: bool = False
     """Discount an RF's statistics by λ^w at activation w instead of λ (this library's option;
     the reference discounts by λ whatever the activation), so that an RF remembers about
     1/(1−λ) samples' worth of its own data however often a later session's data reach it at a
-    low activation. Off by default. Measured on the tuning seeds (2009, 1): with λ = 0.97 the
-    ratio of object 1 after the field to right after its session falls from 38-44 to 16-21, but
-    only because its session ends worse (0.023-0.026 × PD alone instead of 0.011); after the
-    field it is 0.41-0.48 × PD alone either way, and the field's trained hook is above 2 mm at
-    11 of the 20 held-out seeds (see the report's findings)."""
+    low activation. Off by default: with λ = 0.97 it lowers object 1's ratio after the field /
+    after its session only because that session ends worse, leaves what is left after the
+    field as it is, and fails the field's trained-hook claim at most held-out seeds
+    (``experiments/report_notes.md``, finding 6)."""
     update_cutoff: float = 0.001
     """An RF is updated by a sample only when its activation exceeds this (the reference
     library fixes it at 0.001). Every update multiplies an RF's statistics by λ whatever its
@@ -307,15 +306,14 @@ class FELConfig:
     its update rate). With an update at every 1 ms step the network, which fits recent
     samples almost exactly, adds τ_FB(t) to τ̂ at the next step: an integral action of gain
     K_p/dt on top of the PD loop, far beyond the PD's stability limit (K_i < K_p K_d / I), and
-    learning diverges (measured). Updating every 10 ms (100 Hz) makes the learning slower than
+    learning diverges. Updating every 10 ms (100 Hz) makes the learning slower than
     the feedback loop, as feedback-error learning requires, and is 10× cheaper."""
     field_update_period: int = 18
     """``update_period`` during the force-field session (the objects use ``update_period``).
     The field is learned from 1.2 s reaches whose force input F is produced by the hand's own
-    deviation, and the trial-to-trial sequence is sensitive to the update rate (measured at
-    seed 2: trials 1-2 = 141 and 37 mm with 18, 141 and 97 mm with 20, 141 and 92 mm with 22;
-    5 and 1 diverge, 10 oscillates). 18 is the value at which the claims hold at the six
-    reported seeds; see the report's findings for how fragile that is."""
+    deviation, and the trial-to-trial sequence is sensitive to the update rate. 18 is the
+    value at which the claims hold at the tuning seeds; ``benchmarks/reproduce_bench.py
+    --seeds`` measures them per seed, and ``experiments/report_notes.md`` (finding 4) how fragile that is."""
 
 
 @dataclass(frozen=True)

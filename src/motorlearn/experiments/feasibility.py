@@ -19,8 +19,9 @@ whose message names the key, the value and the estimate:
   memory available (``MemAvailable``). Refused without appeal: more than the machine has
   cannot run.
 * **Run time**: simulated seconds × (per-step cost of the learner + sub-steps × the cost of
-  one integration sub-step), with per-step costs measured on this project's machine (constants
-  below, deliberately on the fast side so the estimate is a lower bound). Counts above
+  one integration sub-step), with per-step costs on the fast side of what
+  ``benchmarks/compare_bench.py`` measures on a 2-core machine (constants below), so that the
+  estimate is a lower bound. Counts above
   :data:`COUNT_LIMITS` or an estimate above :data:`MAX_RUN_HOURS` are refused unless
   ``force`` (``--force``).
 
@@ -88,10 +89,10 @@ RUN_SUMMARY_BYTES = 200_000
 """What `compare` keeps of one architecture × seed after it finished (curves, trace) [bytes]."""
 PARADIGM_TRIAL_BYTES = 6 * 1024
 """What a paradigm run holds per trial at its peak: the trial's spec and measures, their dict
-and JSON text for ``run.json`` (measured: 5.0 KiB with tracemalloc, rounded up) [bytes]."""
+and JSON text for ``run.json`` (an upper bound of what tracemalloc shows) [bytes]."""
 PARADIGM_TRIAL_COST_S = 3e-3
 """Wall time of one paradigm trial outside the control steps (its trajectory, inverse
-kinematics, measures; measured 4-10 ms at load 6, rounded down) [s]."""
+kinematics, measures; a lower bound on a 2-core machine) [s]."""
 
 
 @dataclass(frozen=True)

@@ -176,8 +176,8 @@ def mirror_base(n: int, cap: int) -> int:
 def row_length(n: int, cap: int) -> int:
     """Doubles in one fbuf row of capacity cap: the fields (``rf_offsets(n)[-1]`` per RF) and
     the transposed copy of c and m_diag (2·n per RF, :func:`mirror_base`), which makes the
-    activation pass of a diag_only prediction a loop over RFs per input (vectorised: 8-D,
-    172 RFs per output, 1.46 -> 1.23 µs per one-sample prediction of two outputs)."""
+    activation pass of a diag_only prediction a loop over RFs per input, which the compiler
+    vectorises (``benchmarks/reproduce_bench.py`` times the one-sample prediction)."""
     return cap * (15 * n + 9 * n * n + 7)
 
 

@@ -90,8 +90,8 @@ _NAN = np.nan  # predict()'s default fill_value (its fast path tests for this ob
 # Use one thread per output when the work of a call exceeds these (RFs × n_in² of output 0,
 # times the batch length for partial_fit). partial_fit forks once per batch, each thread
 # streaming the whole batch through one output's sub-model. update() handles one sample: a
-# fork/join per sample pays on an idle machine (8-D, 2 × ~2,500 RFs: up to ~20% faster)
-# but costs milliseconds on a loaded one (a descheduled thread holds up the join). So above
+# fork/join per sample pays on an idle machine (8-D, 2 × ~2,500 RFs; measured by
+# benchmarks/lwpr_bench.py) but costs milliseconds on a loaded one (a descheduled thread holds up the join). So above
 # PARALLEL_UPDATE_WORK update() measures: every UPDATE_TRIAL_EVERY calls it makes
 # UPDATE_TRIAL_CALLS calls each way, times the second half of each, and until the next
 # trial runs in parallel only if that median is below UPDATE_PARALLEL_GAIN times the serial
@@ -229,10 +229,11 @@ class LWPR:
     "enough data" thresholds 0.1/(1-λ), 0.5/(1-λ) are capped at λ = 0.99999, the default
     final λ (so that λ = 1, no forgetting, still adapts D and adds projections; below it the
     reference's thresholds), every division is guarded,
-    and update() returns the prediction made before the update. The suite dropped four
-    former departures, which changed how RFs shrink and multiply in n dimensions: a step
-    limit on steps of either sign (with b = ln α set at the halving), pruning the narrower
-    RF, 1 - h bounded below by 1e-4, and the collapsed-RF rule (now collapse_ratio = 0).
+    and update() returns the prediction made before the update. Departures that lose on
+    the suite (``benchmarks/lwpr_rules_suite.py``) are not made, since they change how RFs
+    shrink and multiply in n dimensions: a step limit on steps of either sign (with
+    b = ln α set at the halving), pruning the narrower RF, 1 - h bounded below by 1e-4; the
+    collapsed-RF rule is an option, off by default (collapse_ratio = 0).
     """
 
     def __init__(self, n_in: int, n_out: int = 1, *, init_D: Any = DEFAULTS["init_D"],

@@ -136,7 +136,7 @@ def run_from_cli(args: Any) -> int:
             raise CompareConfigError(f"--seeds: expected a positive integer, got {args.seeds}")
         cfg = dataclasses.replace(cfg, seeds=int(args.seeds))
     estimate = check_compare(cfg, force=bool(getattr(args, "force", False)))
-    # the files take about 0.5 MiB at 2 seeds (measured); the JSON grows with the seeds
+    # the files take under 1 MiB at 2 seeds; the JSON grows with the seeds
     folder = RunFolder(args.out, command="compare", outputs=COMPARE_OUTPUTS,
                        min_free_bytes=(4 + cfg.seeds // 4) * 2**20)
     with folder as staging:
