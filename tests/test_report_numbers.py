@@ -6,12 +6,14 @@ Table 3, its RF count, the claims' bounds) perturbed. A number that stays in the
 all three is a literal in the code, not a result or a declared constant. Section, equation,
 table, figure and object labels, literature citations, the configuration block (the run's TOML,
 built from the configuration) and the notes (report_notes.md, the same for every run and
-introduced as measured on other runs) are left out.
+introduced as measured on other runs) are left out. The choices the report lists are checked
+the same way against the configuration they are built from.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -20,13 +22,13 @@ import numpy as np
 import pytest
 
 from motorlearn.experiments import report
-from motorlearn.experiments.config import load_config
-from motorlearn.experiments.reproduce import reproduction_results
+from motorlearn.experiments.config import load_config, resolve_gains
+from motorlearn.experiments.reproduce import choices_made, reproduction_results
 from motorlearn.outputs import dumps_json
 
 SHORT = Path(__file__).parent / "data" / "short.toml"
 CITATIONS = ("Lonini et al. (2009)", "21:2009-2027 (2009)", "Lopez-Paz & Ranzato 2017")
-LABEL = re.compile(r"\b(?:eqs?\.|Tables?|Figs?\.|Figures|section|objects?|findings?|"
+LABEL = re.compile(r"\b(?:[Ee]qs?\.|Tables?|Figs?\.|Figures|section|objects?|findings?|"
                    r"motorlearn)\s+[\d.]+(?:\s*(?:-|–|,|and)\s*[\d.]+)*")
 NUMBER = re.compile(r"(?<![\w.])\d+(?:[.,]\d+)*(?:e[-+]?\d+)?")
 
@@ -123,3 +125,58 @@ def test_report_ends_with_the_notes_verbatim(results):
     body = [ln for ln in tail.splitlines()[2:] if ln]
     expected = [("#" + ln if ln.startswith("#") else ln) for ln in notes.splitlines() if ln]
     assert body == expected
+
+
+CHOICE_CONSTANTS = {
+    "1994",           # the cited arm parameters (Shadmehr & Mussa-Ivaldi 1994)
+    "7.7", "77.7",    # eigenvalues of eq. 3.7's printed K_p
+    "10",             # the printed off-diagonals over 10; Table 2's ±10 N
+    "2", "3",         # Table 2's 2 m/s and 3 m/s²
+    "1", "2.5",       # units (1/s, m/s^2.5), the 1 ms step, t-1, a loop gain approaching 1
+    "0",              # the paper's zero filter and delay; a zero torque without a trusted RF
+    "0.001",          # the reference library's update cutoff
+}
+"""The numbers the choices state that no configuration value sets: units, the paper's printed
+values and the reference library's."""
+
+
+def _perturbed_config(cfg):
+    def move(v):
+        if isinstance(v, bool) or v is None or isinstance(v, str):
+            return v
+        if isinstance(v, int):
+            return v + 1
+        if isinstance(v, float):
+            return v * 1.37 + 0.05
+        if isinstance(v, tuple | list):
+            return type(v)(move(x) for x in v)
+        return v
+
+    sections = {}
+    for f in dataclasses.fields(cfg):
+        sec = getattr(cfg, f.name)
+        if not dataclasses.is_dataclass(sec):
+            sections[f.name] = move(sec)
+            continue
+        keep = {"force_sigma_max"}  # 0 means no cap: another sentence, not another number
+        sections[f.name] = dataclasses.replace(sec, **{
+            g.name: move(getattr(sec, g.name)) for g in dataclasses.fields(sec)
+            if g.name not in keep})
+    return dataclasses.replace(cfg, **sections)
+
+
+def test_every_number_in_the_choices_comes_from_the_configuration():
+    """The choices report.md lists (choices_made) state the configured values: a number that
+    stays when every configured number changes is a unit, a printed value of the paper or
+    the reference library's (CHOICE_CONSTANTS), never a figure of some run."""
+    cfg = load_config()
+    a = _numbers_plain(" ".join(choices_made(cfg)))
+    b = _numbers_plain(" ".join(choices_made(_perturbed_config(cfg))))
+    assert len(a) == len(b) > 40
+    fixed = {x for x, y in zip(a, b, strict=True) if x == y}
+    gains = {f"{v:g}" for m in resolve_gains(cfg.controller) for v in np.ravel(m)}
+    assert fixed - CHOICE_CONSTANTS - {f"{float(g):.1f}" for g in gains} - gains == set()
+
+
+def _numbers_plain(text: str) -> list[str]:
+    return NUMBER.findall(LABEL.sub("LABEL", text))

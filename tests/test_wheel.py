@@ -93,6 +93,8 @@ def test_a_wheel_installed_in_a_fresh_venv_reproduces_from_another_directory(tmp
         if out == "first":
             assert files() == before  # nothing compiled or cached into the package
         results.append(json.loads((work / out / "results.json").read_text()))
+    # report.md ends with the notes the wheel ships as package data
+    assert "### Findings" in (work / "first" / "report.md").read_text(encoding="utf-8")
     res = results[0]
     assert res["seed"] == 4 and res["table3"]["object1"]["pd"] > 0
     assert res["config"]["lwpr"] == shipped["lwpr"] | res["config"]["lwpr"]
