@@ -116,7 +116,7 @@ def choices_made(cfg: Config) -> list[str]:
         "diverges (the notes' finding 1). In the "
         f"force-field session the update period is {cfg.fel.field_update_period} steps "
         "(`fel.field_update_period`): there the trial sequence depends sensitively on it "
-        "(see the findings).",
+        "(the notes' finding 4).",
         f"Force normalisation: F_x, F_y in {list(nf.fx)} N instead of Table 2's [-10, 10] N. "
         "The measured force contains the object's inertial force M p̈, collinear with the "
         "desired acceleration when tracking is good; LWPR's PLS then "
@@ -149,11 +149,12 @@ def choices_made(cfg: Config) -> list[str]:
         "RF is trustworthy yet.",
         f"Eq. 3.5's σ² of the force inputs: {force_var}, {force_cap} (`lwpr.force_metric`, "
         "`lwpr.force_sigma_max`; the narrower readings lose more of object 1 and multiply the "
-        "RFs: see the findings).",
+        "RFs: the notes' finding 7).",
         ("Forgetting by activation (this library's; `lwpr.forget_by_activation`): an update at "
          "activation w discounts an RF's statistics by λ^w instead of λ, so that an RF that "
          "later sessions' data reach at a low activation is not emptied of its own session "
-         "(the reference's forgetting lost object 1 to object 2's session: see the findings). "
+         "(under the reference's forgetting object 2's session erases object 1: the notes' "
+         "finding 6). "
          f"λ₀ = {lw.init_lambda} then gives an RF at w ≈ 1/3 the memory λ₀ = 0.99 gives every "
          "RF under the reference's rule."
          if lw.forget_by_activation else
