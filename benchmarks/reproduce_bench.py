@@ -30,8 +30,8 @@ protocol wall times and the spread of their paired ratios:
 
     python benchmarks/reproduce_bench.py --against /tmp/base --rounds 14
 
-The seeds used to choose the configuration and the 20 held-out seeds measured only with the
-final one are listed in benchmarks/README.md.
+The seeds used to choose the configuration and the 20 held-out seeds, used for no choice, are
+listed in benchmarks/README.md.
 """
 
 from __future__ import annotations
