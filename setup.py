@@ -51,6 +51,8 @@ def _extensions() -> list[Extension]:
     return out
 
 
+# the modules are translated (cythonize's threads) and compiled (build_ext's) on every core
 setup(ext_modules=cythonize(_extensions(), compiler_directives=DIRECTIVES,
                             include_path=[str(SRC)], nthreads=os.cpu_count() or 1,
-                            quiet=True))
+                            quiet=True),
+      options={"build_ext": {"parallel": os.cpu_count() or 1}})
