@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Boolean", "Integer", "Interval", "Options", "fmt"]
+__all__ = ["Boolean", "Integer", "Interval", "Options", "Param", "Widths", "fmt"]
 
 
 def fmt(value: Any) -> str:
@@ -93,3 +93,37 @@ class Options:
             choices = " or ".join(repr(x) for x in self.values)
             raise ValueError(f"{name} must be {choices}, got {fmt(value)}")
         return v
+
+
+@dataclass(frozen=True)
+class Widths:
+    """A non-empty list of positive integers (layer widths); returned as a tuple."""
+
+    def check(self, name: str, value: Any) -> tuple[int, ...]:
+        if (not isinstance(value, list | tuple) or not value
+                or not all(isinstance(x, int) and not isinstance(x, bool) and x > 0
+                           for x in value)):
+            raise ValueError(f"{name}: expected a list of positive layer widths, "
+                             f"got {fmt(value)}")
+        return tuple(value)
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared parameter of a model: its ``name`` (the key of the model's configuration
+    table and of its constructor), ``default``, ``constraint`` (an object with
+    ``check(name, value)``, as the ones above; None: the constructor checks it), ``unit``
+    and a one-line ``doc``."""
+
+    name: str
+    default: Any = None
+    """None: the constructor's default."""
+    constraint: Any = None
+    unit: str = ""
+    doc: str = ""
+
+    def check(self, value: Any, prefix: str = "") -> Any:
+        """``value`` checked and converted; ValueError naming ``prefix + name`` otherwise."""
+        if self.constraint is None:
+            return value
+        return self.constraint.check(f"{prefix}{self.name}", value)

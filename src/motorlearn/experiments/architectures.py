@@ -1,17 +1,18 @@
 """The registry of architectures: name → how to build the model, from the configuration.
 
-An architecture is one :class:`Architecture` entry: its label, the configuration table that
-holds its parameters (and the keys that table accepts), and a builder. What the comparison
-measures of a model follows from capabilities the model declares itself
-(``reports_responsibilities``: its diagnostics are module responsibilities; ``receptive_fields``: it
-can name its most active receptive field; ``sees_force``: its feed-forward reads the measured
-interaction force), so adding an architecture is one :func:`register` call: the comparison and
-the phenomena scorecard both build their models here. Builders import their model lazily: the
-registry costs nothing to import.
+Everything the tools need of a model is declared on its class
+(:class:`~motorlearn.learning.interface.InverseModelBase`: ``name``, ``label``, ``short``,
+``level``, ``step_cost_s``, ``table``, ``parameters``, ``aliases``, the capabilities
+``reports_responsibilities``, ``receptive_fields`` and ``sees_force``, and the builder
+``from_protocol``); :func:`declared` reads it into an :class:`Architecture` entry and refuses
+an incomplete one. Adding a built-in model is its own file plus one line of :data:`BUILTINS`;
+a model of another package is found through the entry-point group ``motorlearn.models``
+(:mod:`motorlearn.plugins`). The registry is filled on first use: importing it costs nothing.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -19,7 +20,8 @@ from typing import Any
 from motorlearn.errors import ConfigError
 from motorlearn.learning.interface import InverseModel
 
-__all__ = ["ARCHITECTURES", "Architecture", "UnknownArchitecture", "build", "get", "register"]
+__all__ = ["BUILTINS", "Architecture", "UnknownArchitecture", "build",
+           "builtin_names", "check_params", "declared", "get", "names", "register"]
 
 
 class UnknownArchitecture(ConfigError):
@@ -65,9 +67,16 @@ class Architecture:
     model: str | None = None
     check: Callable[[Mapping[str, Any]], None] | None = None
     aliases: tuple[str, ...] = ()
+    step_cost_s: float | None = None
+    """Wall time of one control step [s] for the run-time estimate (None: not declared)."""
+    level: str = "arm"
+    cls: type | None = None
+    """The declaring class, when the entry was read from one (:func:`declared`)."""
 
     def model_class(self) -> type | None:
         """The model's class (imported on demand), or None."""
+        if self.cls is not None:
+            return self.cls
         if self.model is None:
             return None
         import importlib
@@ -81,9 +90,139 @@ _REGISTRY: dict[str, Architecture] = {}
 
 _ALIASES: dict[str, str] = {}
 
+BUILTINS: tuple[str, ...] = (
+    "motorlearn.learning.lwpr_model:LWPRInverseModel",
+    "motorlearn.learning.lwpr_no_force:LWPRNoForceInverseModel",
+    "motorlearn.mosaic.softmax:SoftmaxMOSAIC",
+    "motorlearn.mosaic.softmax:SoftmaxMOSAIC4",
+    "motorlearn.mosaic.hmm_mosaic:HMMMOSAIC",
+    "motorlearn.mosaic.global_network:GlobalNetworkInverseModel",
+)
+"""The built-in models, ``"module:Class"``, in the comparison's order."""
 
-def register(arch: Architecture) -> Architecture:
-    """Add an architecture (its name and aliases must be new)."""
+_loaded = False
+
+
+def _load() -> None:
+    """Register the built-ins, then the plugins (once)."""
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    import importlib
+
+    for ref in BUILTINS:
+        module, cls = ref.split(":")
+        register(declared(getattr(importlib.import_module(module), cls), model=ref))
+    from motorlearn.plugins import load_models
+
+    load_models()
+
+
+def declared(cls: type, model: str | None = None) -> Architecture:
+    """The :class:`Architecture` entry that ``cls`` declares; ValueError naming the missing
+    or bad declaration (``Class.step_cost_s: ...``)."""
+    from motorlearn.learning.compiled import CONTRACT_VERSION
+
+    where = getattr(cls, "__qualname__", repr(cls))
+
+    def need(attr: str, ok: Callable[[Any], bool], what: str) -> Any:
+        v = getattr(cls, attr, None)
+        if not ok(v):
+            raise ValueError(f"{where}.{attr}: expected {what}, got {v!r}")
+        return v
+
+    name = need("name", lambda v: isinstance(v, str) and v.isidentifier(),
+                "the model's name (an identifier)")
+    label = need("label", lambda v: isinstance(v, str) and bool(v), "a non-empty label")
+    level = need("level", lambda v: v in ("arm", "trial"), '"arm" or "trial"')
+    cost = need("step_cost_s", lambda v: isinstance(v, int | float) and not isinstance(v, bool)
+                and math.isfinite(v) and v > 0,
+                "the wall time of one control step in seconds (> 0; the run-time estimate "
+                "reads it)")
+    version = getattr(cls, "contract_version", None)
+    if version is not None and version != CONTRACT_VERSION:
+        raise ValueError(f"{where}.contract_version: written for learner contract version "
+                         f"{version!r}; this motorlearn implements version {CONTRACT_VERSION}")
+    params = tuple(getattr(cls, "parameters", ()) or ())
+    for p in params:
+        if not isinstance(getattr(p, "name", None), str):
+            raise ValueError(f"{where}.parameters: expected motorlearn.constraints.Param "
+                             f"entries, got {p!r}")
+    table = getattr(cls, "table", None)
+    if table is None and params:
+        table = name
+    if not callable(getattr(cls, "from_protocol", None)):
+        raise ValueError(f"{where}.from_protocol: expected a classmethod "
+                         "from_protocol(protocol, params, seed) -> model")
+    check = _param_check(params) if any(p.constraint is not None for p in params) else None
+    return Architecture(
+        name, label, getattr(cls, "short", "") or label, table,
+        frozenset(p.name for p in params), cls.from_protocol,
+        switching_after_sequential=bool(getattr(cls, "switching_after_sequential", False)),
+        model=model, check=check, aliases=tuple(getattr(cls, "aliases", ())),
+        step_cost_s=float(cost), level=level, cls=cls)
+
+
+def _param_check(params: tuple[Any, ...]) -> Callable[[Mapping[str, Any]], None]:
+    by_name = {p.name: p for p in params}
+
+    def check(table: Mapping[str, Any]) -> None:
+        for k, v in table.items():
+            by_name[k].check(v)
+
+    return check
+
+
+def check_params(arch: Architecture, table: Mapping[str, Any]) -> dict[str, Any]:
+    """The values of ``arch``'s configuration table, checked: unknown keys refused (the known
+    ones listed), each value of the type of its default (the declared one, else the
+    constructor's: a number, an integer, true/false, a string, a list), then against the
+    declared constraints. ValueError naming ``table.key`` and the value; the constructor
+    checks the rest when the model is built."""
+    import inspect
+
+    name = arch.table or arch.name
+    unknown = sorted(set(table) - set(arch.keys))
+    if unknown:
+        raise ValueError(f"{name}.{unknown[0]}: unknown key "
+                         f"(known: {', '.join(sorted(arch.keys))})")
+    cls = arch.model_class()
+    declared_defaults = {p.name: p.default for p in getattr(cls, "parameters", ())
+                         if getattr(p, "default", None) is not None}
+    signature = inspect.signature(cls.__init__).parameters if cls is not None else {}
+    for key, v in table.items():
+        default = declared_defaults.get(key, signature[key].default if key in signature
+                                        else inspect.Parameter.empty)
+        if isinstance(default, bool):
+            ok, kind = isinstance(v, bool), "true or false"
+        elif isinstance(default, int):
+            ok, kind = isinstance(v, int) and not isinstance(v, bool), "an integer"
+        elif isinstance(default, float):
+            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            kind = "a finite number"
+        elif isinstance(default, str):
+            ok, kind = isinstance(v, str), "a string"
+        elif isinstance(default, tuple | list):
+            ok, kind = isinstance(v, list | tuple), "a list"
+        else:
+            continue
+        if not ok:
+            raise ValueError(f"{name}.{key}: expected {kind}, got {v!r}")
+    out = dict(table)
+    if arch.check is not None:
+        try:
+            arch.check(out)
+        except ValueError as exc:
+            raise ValueError(f"{name}.{exc}") from None
+    return out
+
+
+def register(arch: Architecture | type) -> Architecture:
+    """Add an architecture, given as its entry or as a model class that declares one (its
+    name and aliases must be new)."""
+    if isinstance(arch, type):
+        arch = declared(arch)
     for n in (arch.name, *arch.aliases):
         if n in _REGISTRY or n in _ALIASES:
             raise ValueError(f"name: architecture {n!r} is already registered")
@@ -95,6 +234,7 @@ def register(arch: Architecture) -> Architecture:
 
 def get(name: str) -> Architecture:
     """The registered architecture ``name`` (or alias); :class:`UnknownArchitecture` otherwise."""
+    _load()
     try:
         return _REGISTRY[_ALIASES.get(name, name)]
     except (KeyError, TypeError):
@@ -104,8 +244,15 @@ def get(name: str) -> Architecture:
 
 
 def names() -> tuple[str, ...]:
-    """The registered names, in registration order."""
+    """The registered names, in registration order (the built-ins, then the plugins)."""
+    _load()
     return tuple(_REGISTRY)
+
+
+def builtin_names() -> tuple[str, ...]:
+    """The built-in architectures' names, in order (the comparison's default list)."""
+    _load()
+    return tuple(a.name for a in _REGISTRY.values() if a.model in BUILTINS)
 
 
 def build(name: str, protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
@@ -113,87 +260,7 @@ def build(name: str, protocol: Any, params: Mapping[str, Any], seed: int) -> Inv
     return get(name).builder(protocol, params, seed)
 
 
-# ------------------------------------------------------------------------------ the entries
-def _arm(protocol: Any) -> Any:
-    from motorlearn.arm import TwoLinkArm
-
-    return TwoLinkArm(protocol.arm.preset, shoulder=protocol.arm.shoulder)
-
-
-def _lwpr(protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
-    from motorlearn.learning.lwpr_model import LWPRInverseModel
-
-    return LWPRInverseModel.from_config(protocol)
-
-
-def _lwpr_no_force(protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
-    from motorlearn.learning.lwpr_no_force import LWPRNoForceInverseModel
-
-    return LWPRNoForceInverseModel.from_config(protocol)
-
-
-def _mosaic(n_modules: int) -> Callable[[Any, Mapping[str, Any], int], InverseModel]:
-    def builder(protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
-        from motorlearn.mosaic.softmax import SoftmaxMOSAIC
-
-        return SoftmaxMOSAIC(_arm(protocol), n_modules, seed=seed, **params)
-
-    return builder
-
-
-def _hmm_mosaic(protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
-    from motorlearn.mosaic.hmm_mosaic import HMMMOSAIC
-
-    return HMMMOSAIC(_arm(protocol), 3, seed=seed, **params)
-
-
-def _global_network(protocol: Any, params: Mapping[str, Any], seed: int) -> InverseModel:
-    from motorlearn.mosaic.global_network import GlobalNetworkInverseModel
-
-    nrm = protocol.normalisation  # the same ranges as LWPR's inputs and outputs
-    p = dict(params)
-    if "hidden" in p:
-        p["hidden"] = tuple(p["hidden"])
-    return GlobalNetworkInverseModel(seed=seed, input_ranges=nrm.input_ranges(),
-                                     output_ranges=nrm.output_ranges(), **p)
-
-
-MOSAIC_KEYS = frozenset({
-    "sigma", "sigma_mode", "sigma_rate", "sigma_min", "prior_mixing", "arm_spread",
-    "init_object_range", "prior_var_forward", "prior_var_inverse", "forgetting_forward",
-    "forgetting_inverse", "max_trace", "revive_window", "revive_usage", "revive_spread",
-})
-HMM_MOSAIC_KEYS = (MOSAIC_KEYS - {"sigma_mode", "sigma_rate", "prior_mixing"}) | {
-    "init_stay", "em_window", "em_iterations", "count_decay", "transmat_prior", "min_transition",
-    "learn_sigma", "prior_strength",
-}
-GLOBAL_NETWORK_KEYS = frozenset({"hidden", "activation", "learning_rate", "batch_size",
-                                 "buffer_size", "update_every", "l2"})
-
-def _check_hidden(params: Mapping[str, Any]) -> None:
-    h = params.get("hidden", [1])
-    if (not isinstance(h, list | tuple) or not h
-            or not all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in h)):
-        raise ValueError(f"hidden: expected a list of positive layer widths, got {h!r}")
-
-
-_SOFTMAX = "motorlearn.mosaic.softmax:SoftmaxMOSAIC"
-register(Architecture("lwpr", "LWPR (force input)", "LWPR", None, frozenset(), _lwpr,
-                      model="motorlearn.learning.lwpr_model:LWPRInverseModel"))
-register(Architecture("lwpr_no_force", "LWPR without force input", "LWPR-noF", None, frozenset(),
-                      _lwpr_no_force,
-                      model="motorlearn.learning.lwpr_no_force:LWPRNoForceInverseModel"))
-register(Architecture("mosaic3", "MOSAIC, 3 modules", "MOSAIC", "mosaic", MOSAIC_KEYS,
-                      _mosaic(3), model=_SOFTMAX, aliases=("mosaic",)))
-register(Architecture("mosaic4", "MOSAIC, 4 modules (1 spare)", "MOSAIC4", "mosaic", MOSAIC_KEYS,
-                      _mosaic(4), model=_SOFTMAX))
-register(Architecture("hmm_mosaic3", "HMM-MOSAIC, 3 modules", "HMM-MOSAIC", "hmm_mosaic",
-                      HMM_MOSAIC_KEYS, _hmm_mosaic, switching_after_sequential=True,
-                      model="motorlearn.mosaic.hmm_mosaic:HMMMOSAIC", aliases=("hmm_mosaic",)))
-register(Architecture("global_network", "global network (MLP)", "global network",
-                      "global_network", GLOBAL_NETWORK_KEYS, _global_network,
-                      model="motorlearn.mosaic.global_network:GlobalNetworkInverseModel",
-                      check=_check_hidden))
-
-ARCHITECTURES: tuple[str, ...] = names()
-"""The architectures registered here, in order (the comparison's default list)."""
+def __getattr__(name: str) -> Any:
+    if name == "ARCHITECTURES":
+        return builtin_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

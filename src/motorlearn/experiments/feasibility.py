@@ -69,12 +69,9 @@ COUNT_LIMITS: dict[str, int] = {
 MAX_SUBSTEPS_HARD = 2**31 - 1
 """The compiled kernels count sub-steps in a machine integer: above this, refused always."""
 
-# seconds of wall time per control step, measured (load ≈ 1, 2-core machine) and rounded down
-STEP_COST_S: dict[str, float] = {
-    "pd": 0.3e-6,              # a PD-alone movement in compiled code
-    "lwpr": 10e-6,             # LWPR predict + update through the compiled movement
-    "mosaic3": 40e-6, "mosaic4": 50e-6, "hmm_mosaic3": 60e-6, "global_network": 40e-6,
-}
+PD_STEP_COST_S = 0.3e-6
+"""Wall time of one control step of a PD-alone movement in compiled code [s]; a learner's
+own cost is its class's declared ``step_cost_s``."""
 SUBSTEP_COST_S = 0.15e-6
 """Wall time of one RK4 integration sub-step of the coupled plant [s]."""
 
@@ -112,6 +109,24 @@ class Estimate:
     def to_dict(self) -> dict[str, Any]:
         return {"memory_bytes": self.memory_bytes, "run_s": self.run_s,
                 "pd_loop_spectral_radius": self.radius, "pd_loop_worst_case": self.radius_where}
+
+
+def step_cost(name: str) -> float:
+    """The declared wall time of one control step of architecture ``name`` [s]
+    (``step_cost_s`` of its class); InfeasibleConfig when its entry declares none."""
+    from motorlearn.experiments import architectures as registry
+
+    cost = registry.get(name).step_cost_s
+    if cost is None:
+        raise InfeasibleConfig(f"{name}: its model declares no step_cost_s (the wall time of "
+                               "one control step the run-time estimate needs)")
+    return cost
+
+
+def _is_trial_level(name: str) -> bool:
+    from motorlearn.memory import MODELS
+
+    return name in MODELS
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -445,9 +460,10 @@ def check_reproduce(config: Any, *, force: bool = False, available: float | None
     s = config.simulation
     mem = _check_memory(lambda dt: _protocol_size(config, dt)["held"], s.dt, available=available)
     per_sub = s.substeps * SUBSTEP_COST_S
-    run_s = (size["learn_steps"] * (STEP_COST_S["lwpr"] + per_sub)
-             + size["eval_steps"] * (0.5 * STEP_COST_S["lwpr"] + per_sub)
-             + size["pd_steps"] * (STEP_COST_S["pd"] + per_sub))
+    lwpr = step_cost("lwpr")
+    run_s = (size["learn_steps"] * (lwpr + per_sub)
+             + size["eval_steps"] * (0.5 * lwpr + per_sub)
+             + size["pd_steps"] * (PD_STEP_COST_S + per_sub))
     counts = {"objects.n_epochs": config.objects.n_epochs,
               "force_field.n_epochs": config.force_field.n_epochs,
               "force_field.reaches_per_epoch": config.force_field.reaches_per_epoch,
@@ -491,12 +507,12 @@ def check_compare(cfg: Any, *, force: bool = False, available: float | None = No
     per_sub = s.substeps * SUBSTEP_COST_S
     total = 0.0
     for arch in cfg.architectures:
-        cost = STEP_COST_S.get(arch, 50e-6)
+        cost = step_cost(arch)
         learn = size["learn_steps"] + float(it.n_movements) * n_it
         evals = size["eval_steps"] + 3 * n_ev_it + 2 * n_sw
         pd = size["pd_steps"] + 3 * n_ev_it + n_sw + n_it
         total += (learn * (cost + per_sub) + evals * (0.5 * cost + per_sub)
-                  + pd * (STEP_COST_S["pd"] + per_sub))
+                  + pd * (PD_STEP_COST_S + per_sub))
     run_s = total * float(cfg.seeds) / max(1, min(cfg.processes, 2))
     counts = {"seeds": cfg.seeds, "objects.n_epochs": p.objects.n_epochs,
               "force_field.n_epochs": p.force_field.n_epochs,
@@ -554,7 +570,7 @@ def check_paradigm(paradigm: Any, *, model: str, dt: float = 1e-3, session: str 
     for b in paradigm.blocks:
         trials += float(b.trials)
         steps += float(b.trials) * _steps(b.reach.movement_time + b.reach.hold, dt)
-    cost = STEP_COST_S.get(model, STEP_COST_S["pd"])
+    cost = PD_STEP_COST_S if _is_trial_level(model) else step_cost(model)
     run_s = steps * (cost + SUBSTEP_COST_S) + trials * PARADIGM_TRIAL_COST_S
     if not force:
         limit = COUNT_LIMITS["paradigm.trials"]

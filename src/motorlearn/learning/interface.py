@@ -15,8 +15,9 @@ the loop builds ``Step`` t, asks ``feedforward(step_t)`` for τ̂_FF(t), applies
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -91,13 +92,43 @@ class InverseModel(Protocol):
 
 
 class InverseModelBase:
-    """Convenience base: no-op session and movement hooks, empty diagnostics.
+    """Convenience base: no-op session and movement hooks, empty diagnostics, and the
+    declarations the tools read from the class (the registry,
+    :mod:`motorlearn.experiments.architectures`, refuses a class whose declaration is
+    incomplete).
 
-    Subclasses implement :meth:`feedforward`, :meth:`learn` and :meth:`size`.
+    Subclasses implement :meth:`feedforward`, :meth:`learn` and :meth:`size`, and declare
+    :attr:`name`, :attr:`label`, :attr:`step_cost_s` and their :attr:`parameters`.
     """
 
     n_in: int = 8
     n_out: int = 2
+    name: ClassVar[str] = ""
+    """Its key in configurations, on the command line and in results."""
+    label: ClassVar[str] = ""
+    """How tables and figures name it."""
+    short: ClassVar[str] = ""
+    """Its label on axis ticks (default: :attr:`label`)."""
+    level: ClassVar[str] = "arm"
+    """``"arm"``: learned step by step on the arm (the loop drives it); ``"trial"``: updated
+    once per trial."""
+    step_cost_s: ClassVar[float | None] = None
+    """Wall time of one control step (feedforward + learn, compiled where offered) [s], for
+    the run-time estimate (:mod:`motorlearn.experiments.feasibility`); required."""
+    table: ClassVar[str | None] = None
+    """The configuration table of its parameters (``[mosaic]``); default: :attr:`name`."""
+    parameters: ClassVar[tuple[Any, ...]] = ()
+    """Its parameters, each a :class:`motorlearn.constraints.Param`: the keys its table and
+    ``--set TABLE.key=...`` accept, checked by the declared constraint."""
+    aliases: ClassVar[tuple[str, ...]] = ()
+    """Further names the registry accepts; the first is the one the phenomena scorecard
+    gives it."""
+    switching_after_sequential: ClassVar[bool] = False
+    """Also run the comparison's switching test after the sequential protocol (the model
+    infers the context on its own)."""
+    contract_version: ClassVar[int | None] = None
+    """The learner contract's version (:data:`motorlearn.__contract_version__`) the model was
+    written for; None: the current one. The registry refuses a model of another version."""
     reports_responsibilities: bool = False
     """Capability: :meth:`diagnostics` are the responsibilities of the model's modules (they
     sum to 1; the comparison reads module selection from them)."""
@@ -107,6 +138,19 @@ class InverseModelBase:
     sees_force: bool = False
     """Capability: :meth:`feedforward` reads the measured interaction force ``Step.x[6:8]`` (the
     paper's key input; the phenomena scorecard reports which architectures have it)."""
+
+    @classmethod
+    def from_protocol(cls, protocol: Any, params: Mapping[str, Any], seed: int) -> Any:
+        """A fresh model from the run's protocol (a
+        :class:`~motorlearn.experiments.config.Config`: arm, normalisation, ``[lwpr]``),
+        ``params`` the values of its table and ``seed``. Default: ``cls(**params)``, with
+        ``seed=seed`` when the constructor takes one."""
+        import inspect
+
+        kwargs = dict(params)
+        if "seed" in inspect.signature(cls).parameters:
+            kwargs["seed"] = seed
+        return cls(**kwargs)
 
     def start_session(self, inputs: np.ndarray) -> None:
         """No session preparation by default."""

@@ -87,6 +87,17 @@ class LWPRInverseModel(InverseModelBase):
     n_out = 2
     receptive_fields = True
     sees_force = True
+    name = "lwpr"
+    label = "LWPR (force input)"
+    short = "LWPR"
+    step_cost_s = 10e-6
+    table = None
+    """Its parameters are the protocol's ``[lwpr]`` and ``[normalisation]``."""
+
+    @classmethod
+    def from_protocol(cls, protocol: Any, params: Any, seed: int) -> Any:
+        """:meth:`from_config` (LWPR draws no random numbers: ``seed`` is unused)."""
+        return cls.from_config(protocol)
 
     def __init__(
         self,

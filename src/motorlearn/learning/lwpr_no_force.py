@@ -36,6 +36,9 @@ class LWPRNoForceInverseModel(LWPRInverseModel):
 
     n_in = 8  # the loop's input width; the network sees N_DESIRED_INPUTS of them
     sees_force = False
+    name = "lwpr_no_force"
+    label = "LWPR without force input"
+    short = "LWPR-noF"
 
     def __init__(self, input_ranges: Any, output_ranges: Any, *, h: float = 0.5,
                  variance_floor: float = 1e-3, initial_D: float = 25.0,

@@ -34,9 +34,12 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
+from motorlearn.constraints import Param, Widths
 from motorlearn.learning.compiled import CompiledLearner, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.mosaic._global_network import NetworkKernels, mlp2_adam_step, mlp2_forward
@@ -90,6 +93,29 @@ class GlobalNetworkInverseModel(InverseModelBase):
     """
 
     sees_force = True
+    name = "global_network"
+    label = "global network (MLP)"
+    short = "global network"
+    step_cost_s = 40e-6
+    parameters = (
+        Param("hidden", constraint=Widths(), doc="the two hidden-layer widths"),
+        Param("activation", doc='"tanh" or "relu"'),
+        Param("learning_rate", doc="Adam's initial step size"),
+        Param("batch_size", unit="samples", doc="minibatch size"),
+        Param("buffer_size", unit="samples", doc="FIFO length"),
+        Param("update_every", unit="learning steps", doc="learning steps between Adam steps"),
+        Param("l2", doc="L2 penalty (scikit-learn's alpha)"),
+    )
+
+    @classmethod
+    def from_protocol(cls, protocol: Any, params: Mapping[str, Any], seed: int) -> Any:
+        """The network on LWPR's normalisation ranges (the protocol's ``[normalisation]``)."""
+        nrm = protocol.normalisation
+        p = dict(params)
+        if "hidden" in p:
+            p["hidden"] = tuple(p["hidden"])
+        return cls(seed=seed, input_ranges=nrm.input_ranges(),
+                   output_ranges=nrm.output_ranges(), **p)
 
     def __init__(
         self,

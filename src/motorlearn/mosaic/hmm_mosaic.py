@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from motorlearn.constraints import Param
 from motorlearn.mosaic.hmm import baum_welch_residuals
 from motorlearn.mosaic.softmax import I_EM_WINDOW, SoftmaxMOSAIC
 
@@ -55,6 +56,23 @@ class HMMMOSAIC(SoftmaxMOSAIC):
     """
 
     use_hmm = True
+    name = "hmm_mosaic3"
+    label = "HMM-MOSAIC, 3 modules"
+    short = "HMM-MOSAIC"
+    table = "hmm_mosaic"
+    aliases = ("hmm_mosaic",)
+    step_cost_s = 60e-6
+    switching_after_sequential = True
+    parameters = (*(p for p in SoftmaxMOSAIC.parameters
+                    if p.name not in ("sigma_mode", "sigma_rate", "prior_mixing")),
+                  Param("init_stay", doc="initial a_ii per control step"),
+                  Param("em_window", doc="control steps per Baum-Welch window"),
+                  Param("em_iterations", doc="EM iterations per window"),
+                  Param("count_decay", doc="factor of the carried transition counts per window"),
+                  Param("transmat_prior", doc="Dirichlet pseudo-count of every transition"),
+                  Param("min_transition", doc="floor of every transition probability"),
+                  Param("learn_sigma", doc="re-estimate σ by EM"),
+                  Param("prior_strength", doc="pseudo-transitions per row towards init_stay"))
 
     def __init__(
         self,

@@ -48,9 +48,12 @@ and the learn function then completes the update.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
+from motorlearn.constraints import Param
 from motorlearn.learning.compiled import CompiledLearner, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.mosaic._softmax import MosaicKernels
@@ -118,8 +121,41 @@ class SoftmaxMOSAIC(InverseModelBase):
     """
 
     reports_responsibilities = True
+    name = "mosaic3"
+    label = "MOSAIC, 3 modules"
+    short = "MOSAIC"
+    table = "mosaic"
+    aliases = ("mosaic",)
+    step_cost_s = 40e-6
+    n_modules_default: ClassVar[int] = 3
+    """N of the registered architecture (:meth:`from_protocol`)."""
+    parameters = (
+        Param("sigma", unit="m/s²", doc="initial (or fixed) σ of the likelihood"),
+        Param("sigma_mode", doc='"online" or "fixed"'),
+        Param("sigma_rate", doc="η of the online σ² estimate, per learning step"),
+        Param("sigma_min", unit="m/s²", doc="floor of σ"),
+        Param("prior_mixing", doc="κ in [0, 1] of the temporal responsibility predictor"),
+        Param("arm_spread", doc="relative spread of the modules' initial arm parameters"),
+        Param("init_object_range", doc="range of the modules' initial object terms"),
+        Param("prior_var_forward", doc="prior variance of the forward models' parameters"),
+        Param("prior_var_inverse", doc="prior variance of the inverse models' parameters"),
+        Param("forgetting_forward", doc="forgetting factor of the forward models"),
+        Param("forgetting_inverse", doc="forgetting factor of the inverse models"),
+        Param("max_trace", doc="cap of the trace of the parameters' covariance"),
+        Param("revive_window", doc="learned transitions between dead-module checks (0: never)"),
+        Param("revive_usage", doc="mean responsibility below which a module is dead"),
+        Param("revive_spread", doc="relative perturbation of a re-seeded module"),
+    )
 
     use_hmm = False
+
+    @classmethod
+    def from_protocol(cls, protocol: Any, params: Mapping[str, Any], seed: int) -> Any:
+        """N = :attr:`n_modules_default` modules on the protocol's arm."""
+        from motorlearn.arm import TwoLinkArm
+
+        arm = TwoLinkArm(protocol.arm.preset, shoulder=protocol.arm.shoulder)
+        return cls(arm, cls.n_modules_default, seed=seed, **params)
 
     def __init__(
         self,
@@ -385,3 +421,14 @@ class SoftmaxMOSAIC(InverseModelBase):
             "forgetting_forward": m.forgetting_forward,
             "forgetting_inverse": m.forgetting_inverse,
         }
+
+
+class SoftmaxMOSAIC4(SoftmaxMOSAIC):
+    """:class:`SoftmaxMOSAIC` with 4 modules: one more than the task's objects."""
+
+    name = "mosaic4"
+    label = "MOSAIC, 4 modules (1 spare)"
+    short = "MOSAIC4"
+    aliases = ()
+    step_cost_s = 50e-6
+    n_modules_default = 4

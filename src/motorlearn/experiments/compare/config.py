@@ -125,35 +125,6 @@ def _table(name: str, data: dict[str, Any], known: set[str]) -> dict[str, Any]:
     return t
 
 
-def _typed(name: str, table: dict[str, Any], cls: type | None) -> dict[str, Any]:
-    """Check each value of a model's table against the type of its constructor default
-    (a number, an integer, true/false, a string, a list); CompareConfigError naming
-    ``name.key`` and the value. The constructor checks the ranges."""
-    import inspect
-
-    if cls is None:
-        return table
-    params = inspect.signature(cls.__init__).parameters
-    for key, v in table.items():
-        default = params[key].default if key in params else inspect.Parameter.empty
-        if isinstance(default, bool):
-            ok, kind = isinstance(v, bool), "true or false"
-        elif isinstance(default, int):
-            ok, kind = isinstance(v, int) and not isinstance(v, bool), "an integer"
-        elif isinstance(default, float):
-            ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-            kind = "a finite number"
-        elif isinstance(default, str):
-            ok, kind = isinstance(v, str), "a string"
-        elif isinstance(default, tuple | list):
-            ok, kind = isinstance(v, list | tuple), "a list"
-        else:
-            continue
-        if not ok:
-            raise CompareConfigError(f"{name}.{key}: expected {kind}, got {v!r}")
-    return table
-
-
 def compare_config_from_dict(data: dict[str, Any], source: str = "") -> CompareConfig:
     """Validate a comparison configuration (missing keys take defaults); raises
     :class:`CompareConfigError` naming the key."""
@@ -227,13 +198,13 @@ def compare_config_from_dict(data: dict[str, Any], source: str = "") -> CompareC
     for name in registry.names():
         a = registry.get(name)
         if a.table is not None:
-            table = _typed(a.table, dict(_table(a.table, data, set(a.keys))), a.model_class())
-            if a.check is not None:
-                try:
-                    a.check(table)
-                except ValueError as exc:
-                    raise CompareConfigError(f"{a.table}.{exc}") from None
-            params[a.table] = table
+            table = data.get(a.table, {})
+            if not isinstance(table, dict):
+                raise CompareConfigError(f"{a.table}: expected a table [{a.table}], got {table!r}")
+            try:
+                params[a.table] = registry.check_params(a, table)
+            except ValueError as exc:
+                raise CompareConfigError(str(exc)) from None
     cfg = CompareConfig(protocol=protocol, seeds=seeds, processes=processes,
                         architectures=tuple(archs), interleaved=inter, switching=sw,
                         params=params, source=source)
