@@ -190,7 +190,11 @@ def check_params(arch: Architecture, table: Mapping[str, Any]) -> dict[str, Any]
     cls = arch.model_class()
     declared_defaults = {p.name: p.default for p in getattr(cls, "parameters", ())
                          if getattr(p, "default", None) is not None}
-    signature = inspect.signature(cls.__init__).parameters if cls is not None else {}
+    signature: dict[str, inspect.Parameter] = {}
+    for c in reversed(cls.__mro__ if cls is not None else ()):  # a subclass's default wins
+        init = c.__dict__.get("__init__")
+        if init is not None:
+            signature.update(inspect.signature(init).parameters)
     for key, v in table.items():
         default = declared_defaults.get(key, signature[key].default if key in signature
                                         else inspect.Parameter.empty)

@@ -52,6 +52,7 @@ __all__ = [
     "STEP_TAU_PREV",
     "STEP_X",
     "CompiledLearner",
+    "finite_step_row",
     "step_row",
 ]
 
@@ -92,4 +93,18 @@ def step_row(step: Step, out: np.ndarray) -> np.ndarray:
     out[STEP_QD] = step.qd
     out[STEP_TAU_PREV] = step.tau_prev
     out[STEP_DT] = step.dt
+    return out
+
+
+def finite_step_row(step: Step, out: np.ndarray) -> np.ndarray:
+    """:func:`step_row`, refusing a step with a non-finite value (ValueError naming the field)
+    before the learner reads it: the Python methods' guard of the learner's state."""
+    import numpy as np
+
+    step_row(step, out)
+    if not np.isfinite(out).all():
+        bad = int(np.argmax(~np.isfinite(out)))
+        field = ("x" if bad < STEP_Q.start else "q" if bad < STEP_QD.start else "qd"
+                 if bad < STEP_TAU_PREV.start else "tau_prev" if bad < STEP_DT else "dt")
+        raise ValueError(f"step.{field} must be finite, got {out[bad]!r} at row index {bad}")
     return out

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from motorlearn.constraints import Param, Widths
-from motorlearn.learning.compiled import CompiledLearner, step_row
+from motorlearn.learning.compiled import CompiledLearner, finite_step_row, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.mosaic._global_network import NetworkKernels, mlp2_adam_step, mlp2_forward
 
@@ -253,12 +253,13 @@ class GlobalNetworkInverseModel(InverseModelBase):
 
     def feedforward(self, step: Step) -> np.ndarray:
         """τ̂_FF(t) [N·m]."""
-        self._kernels().feedforward(step_row(step, self._row), self._ff)
+        self._kernels().feedforward(finite_step_row(step, self._row), self._ff)
         return self._ff.copy()
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """Buffer (x(t-1), τ̂_FF(t-1) + τ_FB(t)); one Adam step every ``update_every`` calls
         on a minibatch drawn from the buffer."""
+        finite_step_row(step, self._row)
         k = self._kernels()
         if k.needs_draws():
             self._draw_indices()

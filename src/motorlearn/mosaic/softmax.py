@@ -53,8 +53,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from motorlearn.constraints import Param
-from motorlearn.learning.compiled import CompiledLearner, step_row
+from motorlearn.constraints import Interval, Param
+from motorlearn.learning.compiled import CompiledLearner, finite_step_row, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
 from motorlearn.mosaic._softmax import MosaicKernels
 from motorlearn.mosaic.modules import N_FEATURES, LinearModules, arm_base_parameters
@@ -81,6 +81,10 @@ def _arm_arrays(arm: object) -> tuple[np.ndarray, int]:
     except AttributeError:
         raise ValueError(f"arm must be a TwoLinkArm, got {arm!r}") from None
     return par, elbow
+
+
+_REAL = Interval(-math.inf)
+"""A finite real number (the range is the constructor's check)."""
 
 
 class SoftmaxMOSAIC(InverseModelBase):
@@ -129,19 +133,21 @@ class SoftmaxMOSAIC(InverseModelBase):
     step_cost_s = 40e-6
     n_modules_default: ClassVar[int] = 3
     """N of the registered architecture (:meth:`from_protocol`)."""
+    # the modules' parameters are LinearModules' keywords: a real number here, their ranges
+    # checked by LinearModules
     parameters = (
         Param("sigma", unit="m/s²", doc="initial (or fixed) σ of the likelihood"),
         Param("sigma_mode", doc='"online" or "fixed"'),
         Param("sigma_rate", doc="η of the online σ² estimate, per learning step"),
         Param("sigma_min", unit="m/s²", doc="floor of σ"),
         Param("prior_mixing", doc="κ in [0, 1] of the temporal responsibility predictor"),
-        Param("arm_spread", doc="relative spread of the modules' initial arm parameters"),
-        Param("init_object_range", doc="range of the modules' initial object terms"),
-        Param("prior_var_forward", doc="prior variance of the forward models' parameters"),
-        Param("prior_var_inverse", doc="prior variance of the inverse models' parameters"),
-        Param("forgetting_forward", doc="forgetting factor of the forward models"),
-        Param("forgetting_inverse", doc="forgetting factor of the inverse models"),
-        Param("max_trace", doc="cap of the trace of the parameters' covariance"),
+        Param("arm_spread", constraint=_REAL, doc="relative spread of the modules' initial arm parameters"),
+        Param("init_object_range", constraint=_REAL, doc="range of the modules' initial object terms"),
+        Param("prior_var_forward", constraint=_REAL, doc="prior variance of the forward models' parameters"),
+        Param("prior_var_inverse", constraint=_REAL, doc="prior variance of the inverse models' parameters"),
+        Param("forgetting_forward", constraint=_REAL, doc="forgetting factor of the forward models"),
+        Param("forgetting_inverse", constraint=_REAL, doc="forgetting factor of the inverse models"),
+        Param("max_trace", constraint=_REAL, doc="cap of the trace of the parameters' covariance"),
         Param("revive_window", doc="learned transitions between dead-module checks (0: never)"),
         Param("revive_usage", doc="mean responsibility below which a module is dead"),
         Param("revive_spread", doc="relative perturbation of a re-seeded module"),
@@ -280,6 +286,14 @@ class SoftmaxMOSAIC(InverseModelBase):
         self._fwd_pending = False
         self._fwd_valid = False
 
+    def learned_state(self) -> tuple:
+        """What learning changes: the modules' parameters and covariances, σ² and the
+        transition matrix (the responsibilities are inference, updated by every
+        :meth:`feedforward`, and carry over between movements)."""
+        m = self.modules
+        return (m.theta_f, m.cov_f, m.theta_i, m.cov_i, np.array([self.sigma2]),
+                self._log_transmat)
+
     def kernel_state(self) -> tuple:
         """The arrays of the compiled learner's state (see the layout beside ``N_F``); they are
         this model's own, updated in place."""
@@ -312,11 +326,12 @@ class SoftmaxMOSAIC(InverseModelBase):
 
     def feedforward(self, step: Step) -> np.ndarray:
         """τ̂_FF(t) = Σ λ_i τ̂_i [N·m]; updates the responsibilities from the forward errors."""
-        self._kernels().feedforward(step_row(step, self._row), self._ff_out, self._diag)
+        self._kernels().feedforward(finite_step_row(step, self._row), self._ff_out, self._diag)
         return self._ff_out.copy()
 
     def learn(self, step: Step, target: np.ndarray) -> None:
         """Every module learns in proportion to its current responsibility."""
+        finite_step_row(step, self._row)
         if self._kernels().needs_python():
             self.prepare_learn()
         self._kernels().learn(step_row(step, self._row),
