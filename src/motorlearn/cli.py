@@ -117,6 +117,9 @@ def _lazy(module: str, name: str) -> Callable[[Any], Any]:
 def _add_compare(p: argparse.ArgumentParser) -> None:
     _add_run_options(p, "runs/compare")
     p.add_argument("--seeds", type=int, default=None, help="number of seeds (overrides the config)")
+    p.add_argument("--architectures", type=str, default=None,
+                   help="comma-separated architectures (overrides the config's list; plugins "
+                   "of the motorlearn.models entry points included)")
 
 
 SUBCOMMANDS: dict[str, Subcommand] = {

@@ -135,11 +135,17 @@ class FieldSpec:
     K: tuple[tuple[float, float], tuple[float, float]] | None = None
     rest: tuple[float, float] | None = None
     index: int | None = None
+    params: tuple[tuple[str, Any], ...] | None = None
+    """A plugin field type's parameters (:func:`motorlearn.plugins.environment_types`)."""
 
     def build(self) -> Any:
         """The :class:`~motorlearn.environment.Environment`."""
         from motorlearn.environment import OBJECTS, CurlField, PositionField, ViscousField
 
+        if self.params is not None:
+            from motorlearn.plugins import environment_types
+
+            return environment_types()[self.type].from_spec(self.name, dict(self.params))
         if self.type == "viscous":
             return ViscousField(self.B, name=self.name)
         if self.type == "curl":
@@ -401,9 +407,30 @@ def _reach(key: str, data: dict[str, Any], base: ReachSpec) -> ReachSpec:
     return spec
 
 
+def _plugin_field(key: str, name: str, data: Any, cls: type) -> FieldSpec:
+    """A field of a plugin type: its declared parameters (defaults filled in, each checked
+    by its constraint)."""
+    declared = {p.name: p for p in getattr(cls, "parameters", ())}
+    d = _table(key, data, {"type", *declared})
+    values = []
+    for k, p in declared.items():
+        if k not in d and p.default is None:
+            raise ConfigError(f"{key}.{k}: required for a {d['type']} field")
+        try:
+            values.append((k, p.check(d[k], f"{key}.") if k in d else p.default))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    return FieldSpec(name=name, type=d["type"], params=tuple(values))
+
+
 def _field(key: str, name: str, data: Any) -> FieldSpec:
+    from motorlearn.plugins import environment_types
+
+    plugins = environment_types()
+    if isinstance(data, dict) and data.get("type") in plugins and data["type"] not in FIELD_TYPES:
+        return _plugin_field(key, name, data, plugins[data["type"]])
     d = _table(key, data, {"type", "B", "b", "K", "rest", "index"})
-    kind = _str(f"{key}.type", d.get("type"), FIELD_TYPES)
+    kind = _str(f"{key}.type", d.get("type"), (*FIELD_TYPES, *plugins))
     need = {"viscous": {"B"}, "curl": {"b"}, "position": {"K", "rest"}, "object": {"index"}}[kind]
     allowed = need | ({"rest"} if kind == "object" else set())
     for k in need:

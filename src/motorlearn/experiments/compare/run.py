@@ -16,6 +16,7 @@ from motorlearn.experiments.compare.config import (
     CompareConfig,
     CompareConfigError,
     load_compare_config,
+    make_model,
 )
 from motorlearn.experiments.compare.figures import make_figures
 from motorlearn.experiments.compare.protocols import run_job
@@ -121,6 +122,30 @@ COMPARE_OUTPUTS = ("comparison.json", "comparison.md", "fig_retention.png",
                    "fig_responsibilities.png", "fig_learning_curves.png")
 
 
+def with_architectures(cfg: Any, text: str, key: str) -> Any:
+    """``cfg`` running the comma-separated architectures of ``text`` instead of its own list;
+    CompareConfigError naming ``key`` (an unknown or repeated name, a refused model)."""
+    from motorlearn.experiments import architectures as registry
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise CompareConfigError(f"{key}: expected a comma-separated list of names, got {text!r}")
+    for n in names:
+        if n not in registry.names():
+            raise CompareConfigError(
+                f"{key}: unknown {n!r} (known: {', '.join(registry.names())})")
+        if names.count(n) > 1:
+            raise CompareConfigError(f"{key}: {n!r} is listed {names.count(n)} times")
+    cfg = dataclasses.replace(cfg, architectures=tuple(names))
+    for n in names:
+        try:
+            make_model(n, cfg, 0)
+        except (ValueError, TypeError) as exc:
+            raise CompareConfigError(f"{registry.get(n).table or 'protocol.lwpr'}: {exc}"
+                                     ) from None
+    return cfg
+
+
 def run_from_cli(args: Any) -> int:
     """Entry point of `motorlearn compare` (args.config, args.out, args.seeds, args.quiet,
     args.force). Configuration, feasibility and output folder are checked before anything
@@ -135,6 +160,8 @@ def run_from_cli(args: Any) -> int:
         if args.seeds < 1:
             raise CompareConfigError(f"--seeds: expected a positive integer, got {args.seeds}")
         cfg = dataclasses.replace(cfg, seeds=int(args.seeds))
+    if getattr(args, "architectures", None) is not None:
+        cfg = with_architectures(cfg, args.architectures, "--architectures")
     estimate = check_compare(cfg, force=bool(getattr(args, "force", False)))
     # the files take about 0.5 MiB at 2 seeds (measured); the JSON grows with the seeds
     folder = RunFolder(args.out, command="compare", outputs=COMPARE_OUTPUTS,
