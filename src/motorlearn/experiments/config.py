@@ -542,7 +542,7 @@ def _check_lwpr(lw: LWPRConfig) -> None:
                       **({"n": 8, "diag_only": lw.diag_only}
                          if f.name in ("init_D", "init_alpha") else {}))
         else:
-            _declared(f"lwpr.{f.name}", MODEL[f.name], v)
+            _declared(f"lwpr.{f.name}", MODEL[f.name].constraint, v)
 
 
 def resolve_gains(ctrl: ControllerConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -115,12 +115,10 @@ class LWPRInverseModel(InverseModelBase):
 
         self._in_mid, self._in_half = _mid_half(input_ranges, "input_ranges", 8)
         self._out_mid, self._out_half = _mid_half(output_ranges, "output_ranges", 2)
-        self.h = MODEL_PARAMETERS["h"].check("h", h)
-        self.variance_floor = MODEL_PARAMETERS["variance_floor"].check("variance_floor",
-                                                                       variance_floor)
-        self.force_metric = MODEL_PARAMETERS["force_metric"].check("force_metric", force_metric)
-        self.force_sigma_max = MODEL_PARAMETERS["force_sigma_max"].check("force_sigma_max",
-                                                                         force_sigma_max)
+        self.h = MODEL_PARAMETERS["h"].check(h)
+        self.variance_floor = MODEL_PARAMETERS["variance_floor"].check(variance_floor)
+        self.force_metric = MODEL_PARAMETERS["force_metric"].check(force_metric)
+        self.force_sigma_max = MODEL_PARAMETERS["force_sigma_max"].check(force_sigma_max)
         self._in_scale = 1.0 / self._in_half
         self.lwpr = LWPR(8, 2, init_D=initial_D, diag_only=lwpr_kwargs.pop("diag_only", True), **lwpr_kwargs)
         self.session_variances: list[list[float]] = []
