@@ -22,6 +22,7 @@ the built-ins still work. :func:`errors` lists the failures.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -49,24 +50,16 @@ def _entries(group: str) -> list[Any]:
     return sorted(entry_points(group=group), key=lambda ep: ep.name)
 
 
-def load_models() -> None:
-    """Register the model of every entry point of :data:`MODEL_GROUP` (called once by the
-    registry)."""
-    from motorlearn.experiments import architectures as registry
-
+def load_models(add: Callable[[str, str, type], None]) -> None:
+    """Load every entry point of :data:`MODEL_GROUP` and pass it to ``add(name, value, cls)``
+    (the registry's: it reads the class's declaration and registers it); a failure of either
+    is reported and the entry skipped."""
     for ep in _entries(MODEL_GROUP):
         try:
             cls = ep.load()
             if not isinstance(cls, type):
                 raise TypeError(f"{ep.value} is not a class")
-            arch = registry.declared(cls, model=ep.value)
-            if arch.name != ep.name:
-                raise ValueError(f"{ep.value}.name is {arch.name!r}; the entry point names "
-                                 f"it {ep.name!r}")
-            if arch.level != "arm":
-                raise ValueError(f"{ep.value}.level: only arm-level plugins are supported, "
-                                 f"got {arch.level!r}")
-            registry.register(arch)
+            add(ep.name, ep.value, cls)
         except Exception as exc:  # a broken plugin must not take the built-ins down
             _fail(MODEL_GROUP, ep.name, exc)
 

@@ -116,7 +116,18 @@ def _load() -> None:
         register(declared(getattr(importlib.import_module(module), cls), model=ref))
     from motorlearn.plugins import load_models
 
-    load_models()
+    load_models(_add_plugin)
+
+
+def _add_plugin(name: str, value: str, cls: type) -> None:
+    """Register the model class of entry point ``name = value`` (ValueError: refused)."""
+    arch = declared(cls, model=value)
+    if arch.name != name:
+        raise ValueError(f"{value}.name is {arch.name!r}; the entry point names it {name!r}")
+    if arch.level != "arm":
+        raise ValueError(f"{value}.level: only arm-level plugins are supported, "
+                         f"got {arch.level!r}")
+    register(arch)
 
 
 def declared(cls: type, model: str | None = None) -> Architecture:
