@@ -15,6 +15,9 @@
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
+
 __all__ = [
     "ConfigError",
     "InfeasibleConfig",
@@ -24,6 +27,8 @@ __all__ = [
     "OutputPathError",
     "PlantDiverged",
     "RunFailed",
+    "check_keys",
+    "unknown_key",
 ]
 
 
@@ -33,6 +38,30 @@ class MotorlearnError(Exception):
 
 class ConfigError(MotorlearnError, ValueError):
     """A configuration value was refused; the message names the key (``section.key``)."""
+
+
+def unknown_key(where: str, key: str, known: Iterable[str], *, what: str = "key",
+                error: type[Exception] = ConfigError) -> Exception:
+    """The one-line error for ``key`` of table ``where`` ("" at the top level) that is not in
+    ``known``: it names the full dotted key, lists the known ones and suggests the nearest
+    (``lwpr.w_prun: unknown key (known: ...); did you mean 'w_prune'?``)."""
+    names = sorted(known)
+    full = f"{where}.{key}" if where else str(key)
+    msg = f"{full}: unknown {what} (known: {', '.join(names)})"
+    near = difflib.get_close_matches(str(key), names, n=1)
+    if near:
+        msg += f"; did you mean {near[0]!r}?"
+    return error(msg)
+
+
+def check_keys(where: str, given: Iterable[str], known: Iterable[str], *, what: str = "key",
+               error: type[Exception] = ConfigError) -> None:
+    """Raise :func:`unknown_key`'s error for the first (sorted) key of ``given`` not in
+    ``known``."""
+    known = set(known)
+    unknown = sorted(set(given) - known)
+    if unknown:
+        raise unknown_key(where, unknown[0], known, what=what, error=error)
 
 
 class PlantDiverged(MotorlearnError, RuntimeError):

@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 from motorlearn.learning.interface import InverseModel
 
 __all__ = ["BUILTINS", "Architecture", "UnknownArchitecture", "build",
@@ -194,10 +194,7 @@ def check_params(arch: Architecture, table: Mapping[str, Any]) -> dict[str, Any]
     import inspect
 
     name = arch.table or arch.name
-    unknown = sorted(set(table) - set(arch.keys))
-    if unknown:
-        raise ValueError(f"{name}.{unknown[0]}: unknown key "
-                         f"(known: {', '.join(sorted(arch.keys))})")
+    check_keys(name, table, arch.keys, error=ValueError)
     cls = arch.model_class()
     declared_defaults = {p.name: p.default for p in getattr(cls, "parameters", ())
                          if getattr(p, "default", None) is not None}

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from motorlearn.control.pd import GAIN_CONSTRAINT
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 from motorlearn.simulation.integrators import METHOD_CONSTRAINT
 
 __all__ = [
@@ -399,9 +399,7 @@ def _parse_section(name: str, cls: type, table: Any) -> Any:
         raise ConfigError(f"{name}: expected a table [{name}], got {table!r}")
     hints = typing.get_type_hints(cls)
     known = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(table) - known)
-    if unknown:
-        raise ConfigError(f"{name}.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+    check_keys(name, table, known)
     kwargs = {k: _coerce(f"{name}.{k}", v, hints[k]) for k, v in table.items()}
     return cls(**kwargs)
 
@@ -410,11 +408,7 @@ def config_from_dict(data: dict[str, Any]) -> Config:
     """Build and validate a :class:`Config` from a TOML-like dict (missing keys take defaults)."""
     if not isinstance(data, dict):
         raise ConfigError(f"configuration: expected a table, got {data!r}")
-    unknown = sorted(set(data) - set(_SECTIONS) - {"seed"})
-    if unknown:
-        raise ConfigError(
-            f"{unknown[0]}: unknown key (known: seed, {', '.join(sorted(_SECTIONS))})"
-        )
+    check_keys("", data, {"seed", *_SECTIONS})
     kwargs: dict[str, Any] = {}
     if "seed" in data:
         kwargs["seed"] = _coerce("seed", data["seed"], int)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 
 __all__ = ["Param", "check_params", "check_rest_trials"]
 
@@ -59,9 +59,7 @@ class Param:
 def check_params(declared: tuple[Param, ...], given: dict[str, Any], prefix: str) -> dict[str, Any]:
     """Validate ``given`` against ``declared`` (unknown names refused) and fill in defaults."""
     names = {p.name for p in declared}
-    unknown = sorted(set(given) - names)
-    if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown parameter (known: {', '.join(sorted(names))})")
+    check_keys(prefix.rstrip("."), given, names, what="parameter")
     return {p.name: p.check(given.get(p.name, p.default), prefix) for p in declared}
 
 

@@ -66,7 +66,7 @@ from typing import Any
 
 import numpy as np
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 
 __all__ = [
     "DEFAULT_INTER_TRIAL_INTERVAL",
@@ -298,9 +298,7 @@ def _fail(key: str, msg: str, value: Any) -> ConfigError:
 def _table(key: str, v: Any, known: set[str]) -> dict[str, Any]:
     if not isinstance(v, dict):
         raise _fail(key, "expected a table", v)
-    unknown = sorted(set(v) - known)
-    if unknown:
-        raise ConfigError(f"{key}.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+    check_keys(key, v, known)
     return v
 
 
@@ -436,8 +434,7 @@ def _field(key: str, name: str, data: Any) -> FieldSpec:
     for k in need:
         if k not in d:
             raise ConfigError(f"{key}.{k}: required for a {kind} field")
-    for k in set(d) - allowed - {"type"}:
-        raise ConfigError(f"{key}.{k}: not a key of a {kind} field (keys: {', '.join(sorted(allowed))})")
+    check_keys(key, d, allowed | {"type"}, what=f"key of a {kind} field")
     spec = FieldSpec(
         name=name, type=kind,
         B=_bounded_matrix(f"{key}.B", d["B"], MAX_FIELD_GAIN) if "B" in d else None,

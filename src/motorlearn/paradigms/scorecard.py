@@ -25,7 +25,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 from motorlearn.paradigms.language import Paradigm, load_paradigm
 from motorlearn.paradigms.models import ModelSettings, build_model, describe
 from motorlearn.paradigms.phenomena import PARADIGMS_OF, measure
@@ -73,9 +73,7 @@ def load_scorecard_config(path: str | Path | None = None) -> ScorecardConfig:
     d = read_toml(p, what="scorecard")
     known = {"models", "seed", "workers", "compare_config", "update_period", "simulation",
              "session"}
-    for k in d:
-        if k not in known:
-            raise ConfigError(f"{k}: unknown key (known: {', '.join(sorted(known))})")
+    check_keys("", d, known)
     models = tuple(d.get("models", ScorecardConfig.models))
     for m in models:
         _known(m, "models")
@@ -87,9 +85,7 @@ def load_scorecard_config(path: str | Path | None = None) -> ScorecardConfig:
     sim = d.get("simulation", {})
     if not isinstance(sim, dict):
         raise ConfigError(f"simulation: expected a table, got {sim!r}")
-    for k in sim:
-        if k not in {"arm", "gains", "dt"}:
-            raise ConfigError(f"simulation.{k}: unknown key (known: arm, dt, gains)")
+    check_keys("simulation", sim, {"arm", "gains", "dt"})
     _check_simulation(sim)
     session = d.get("session", ScorecardConfig.session)
     if session not in SESSIONS:

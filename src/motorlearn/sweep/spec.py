@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 from motorlearn.sweep.jobs import JOB_KINDS, JobKind
 
 __all__ = [
@@ -245,9 +245,7 @@ def build_spec(config: str | Path | None = None, *, seeds: str | None = None,
             if not isinstance(table, dict):
                 raise ConfigError("sweep: expected a table [sweep]")
             known = {"job", "seeds", "config", "grid", "metrics"}
-            unknown = sorted(set(table) - known)
-            if unknown:
-                raise ConfigError(f"sweep.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+            check_keys("sweep", table, known)
             overrides = data
             if "config" in table:
                 if not isinstance(table["config"], str):

@@ -9,7 +9,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 from motorlearn.experiments import architectures as registry
 from motorlearn.experiments.architectures import ARCHITECTURES
 
@@ -119,9 +119,7 @@ def _table(name: str, data: dict[str, Any], known: set[str]) -> dict[str, Any]:
     t = data.get(name, {})
     if not isinstance(t, dict):
         raise CompareConfigError(f"{name}: expected a table [{name}], got {t!r}")
-    unknown = sorted(set(t) - known)
-    if unknown:
-        raise CompareConfigError(f"{name}.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+    check_keys(name, t, known, error=CompareConfigError)
     return t
 
 
@@ -135,9 +133,7 @@ def compare_config_from_dict(data: dict[str, Any], source: str = "") -> CompareC
     tables = {a.table for a in map(registry.get, registry.names()) if a.table is not None}
     known = {"seeds", "processes", "architectures", "protocol", "interleaved", "switching",
              *tables}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise CompareConfigError(f"{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+    check_keys("", data, known, error=CompareConfigError)
     ptable = data.get("protocol", {})
     if not isinstance(ptable, dict):
         raise CompareConfigError(f"protocol: expected a table [protocol], got {ptable!r}")
