@@ -56,7 +56,7 @@ from typing import Any
 
 from motorlearn.errors import OutputFolderBusy, OutputFolderError
 from motorlearn.interrupts import raise_if_interrupted
-from motorlearn.outputs import check_output_folder, dumps_json
+from motorlearn.outputs import _fsync_dir, check_output_folder, dumps_json
 
 __all__ = [
     "MANIFEST_NAME",
@@ -123,19 +123,6 @@ def code_version() -> dict[str, Any]:
     return out
 
 
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def _is_temp_name(name: str, outputs: Iterable[str]) -> bool:
     """A hidden temporary file of an interrupted atomic write (``.<output>.XXXX...``)."""
     if name == _PROBE or (name.startswith(".lwpr-") and name.endswith(".tmp")):
@@ -156,6 +143,17 @@ def check_out_argument(out: str | os.PathLike) -> None:
     check_output_folder(out, "--out")
 
 
+def _stat_or_none(path: Path, raw: str) -> os.stat_result | None:
+    """``os.stat(path)``, None if it does not exist; OutputFolderError naming ``--out`` ``raw``
+    if it cannot be read."""
+    try:
+        return os.stat(path)
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise OutputFolderError(f"--out: cannot use {raw!r}: {exc.strerror}") from None
+
+
 def check_out_path(out: str | os.PathLike, outputs: Iterable[str] = ()) -> Path:
     """The absolute path of ``--out`` if a run may be written there; else
     :class:`OutputFolderError` naming the path and why. ``outputs``: the file names the
@@ -167,23 +165,13 @@ def check_out_path(out: str | os.PathLike, outputs: Iterable[str] = ()) -> Path:
         path = Path(os.path.realpath(path))
     if path.parent == path:
         raise OutputFolderError(f"--out: {raw!r} is the filesystem root; name a folder below it")
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        st = None
-    except OSError as exc:
-        raise OutputFolderError(f"--out: cannot use {raw!r}: {exc.strerror}") from None
+    st = _stat_or_none(path, raw)
     if st is not None:
         if not stat.S_ISDIR(st.st_mode):
             raise OutputFolderError(f"--out: {raw!r} exists and is not a folder")
         _check_replaceable(path, raw, set(outputs))
     parent = path.parent
-    try:
-        pst = os.stat(parent)
-    except FileNotFoundError:
-        pst = None
-    except OSError as exc:
-        raise OutputFolderError(f"--out: cannot use {raw!r}: {exc.strerror}") from None
+    pst = _stat_or_none(parent, raw)
     if pst is not None and not stat.S_ISDIR(pst.st_mode):
         raise OutputFolderError(f"--out: {str(parent)!r} (the parent of {raw!r}) is not a folder")
     return path

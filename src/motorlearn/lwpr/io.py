@@ -29,40 +29,8 @@ import numpy as np
 
 from motorlearn.outputs import atomic_write
 
+from . import _layout as lay
 from . import parameters as prm
-from ._layout import (
-    HP_ADD_THRESHOLD,
-    HP_COLLAPSE_RATIO,
-    HP_DIAG_ONLY,
-    HP_FINAL_LAMBDA,
-    HP_FORGET_BY_ACTIVATION,
-    HP_INIT_LAMBDA,
-    HP_INIT_S2,
-    HP_KERNEL,
-    HP_META,
-    HP_META_RATE,
-    HP_N_IN,
-    HP_N_OUT,
-    HP_PENALTY,
-    HP_ROBUST,
-    HP_RULES,
-    HP_TAU_LAMBDA,
-    HP_UPDATE_CUTOFF,
-    HP_UPDATE_D,
-    HP_W_GEN,
-    HP_W_PRUNE,
-    I_CAP,
-    I_HEADER,
-    I_NDATA,
-    I_NPRUNED,
-    I_NRFS,
-    N_FIELDS,
-    field_view,
-    hp_size,
-    hp_slices,
-    rf_offsets,
-    row_length,
-)
 
 FORMAT_KIND = "motorlearn.lwpr.LWPR"
 FORMAT_VERSION = 4
@@ -90,31 +58,31 @@ def compact_arrays(fbuf: np.ndarray, ibuf: np.ndarray, n_in: int) -> tuple[list,
     ints with capacity = n_rfs: the canonical form, independent of the in-memory layout."""
     fl, il = [], []
     for o in range(fbuf.shape[0]):
-        cap = int(ibuf[o, I_CAP])
-        K = int(ibuf[o, I_NRFS])
-        parts = [field_view(fbuf[o], f, n_in, cap)[:K].ravel() for f in range(N_FIELDS)]
+        cap = int(ibuf[o, lay.I_CAP])
+        K = int(ibuf[o, lay.I_NRFS])
+        parts = [lay.field_view(fbuf[o], f, n_in, cap)[:K].ravel() for f in range(lay.N_FIELDS)]
         fl.append(np.concatenate(parts))
-        ints = ibuf[o, : I_HEADER + K].copy()
-        ints[I_CAP] = K
+        ints = ibuf[o, : lay.I_HEADER + K].copy()
+        ints[lay.I_CAP] = K
         il.append(ints)
     return fl, il
 
 
 def expand_arrays(fl: list, il: list, n_in: int, cap: int) -> tuple[np.ndarray, np.ndarray]:
     """Inverse of :func:`compact_arrays` into buffers of capacity ``cap``."""
-    offs = rf_offsets(n_in)
+    offs = lay.rf_offsets(n_in)
     n_out = len(fl)
-    fbuf = np.zeros((n_out, int(row_length(n_in, cap))))
-    ibuf = np.zeros((n_out, I_HEADER + cap), dtype=np.int64)
+    fbuf = np.zeros((n_out, int(lay.row_length(n_in, cap))))
+    ibuf = np.zeros((n_out, lay.I_HEADER + cap), dtype=np.int64)
     for o in range(n_out):
-        K = int(il[o][I_NRFS])
+        K = int(il[o][lay.I_NRFS])
         pos = 0
-        for f in range(N_FIELDS):
+        for f in range(lay.N_FIELDS):
             size = int(offs[f + 1] - offs[f])
-            field_view(fbuf[o], f, n_in, cap)[:K] = fl[o][pos : pos + K * size].reshape(K, size)
+            lay.field_view(fbuf[o], f, n_in, cap)[:K] = fl[o][pos : pos + K * size].reshape(K, size)
             pos += K * size
-        ibuf[o, : I_HEADER + K] = il[o]
-        ibuf[o, I_CAP] = cap
+        ibuf[o, : lay.I_HEADER + K] = il[o]
+        ibuf[o, lay.I_CAP] = cap
     return fbuf, ibuf
 
 
@@ -136,40 +104,40 @@ def validate_content(n_in: int, n_out: int, hp: np.ndarray, fl: list, il: list) 
     """The stored values are a state the constructor and the kernels could have produced:
     hyper-parameters in range (same rules as the constructor), finite RF data, valid counts.
     Raises ValueError naming the offending value."""
-    if hp[HP_N_IN] != n_in or hp[HP_N_OUT] != n_out:
-        raise ValueError(f"hp holds n_in={hp[HP_N_IN]}, n_out={hp[HP_N_OUT]}")
-    prm.check_real("w_gen", hp[HP_W_GEN], low=0.0, high=1.0, low_open=False)
-    prm.check_real("w_prune", hp[HP_W_PRUNE], low=0.0, high=1.0)
-    prm.check_real("penalty", hp[HP_PENALTY], low=0.0, low_open=False)
-    for idx, name in ((HP_INIT_LAMBDA, "init_lambda"), (HP_FINAL_LAMBDA, "final_lambda"),
-                      (HP_TAU_LAMBDA, "tau_lambda")):  # fmt: skip
+    if hp[lay.HP_N_IN] != n_in or hp[lay.HP_N_OUT] != n_out:
+        raise ValueError(f"hp holds n_in={hp[lay.HP_N_IN]}, n_out={hp[lay.HP_N_OUT]}")
+    prm.check_real("w_gen", hp[lay.HP_W_GEN], low=0.0, high=1.0, low_open=False)
+    prm.check_real("w_prune", hp[lay.HP_W_PRUNE], low=0.0, high=1.0)
+    prm.check_real("penalty", hp[lay.HP_PENALTY], low=0.0, low_open=False)
+    for idx, name in ((lay.HP_INIT_LAMBDA, "init_lambda"), (lay.HP_FINAL_LAMBDA, "final_lambda"),
+                      (lay.HP_TAU_LAMBDA, "tau_lambda")):  # fmt: skip
         prm.check_real(name, hp[idx], low=0.0, high=1.0)
-    prm.check_real("init_S2", hp[HP_INIT_S2], low=0.0)
-    prm.check_real("add_threshold", hp[HP_ADD_THRESHOLD], low=0.0)
-    prm.check_real("meta_rate", hp[HP_META_RATE], low=0.0)
-    prm.check_real("update cutoff", hp[HP_UPDATE_CUTOFF], low=0.0, high=1.0)
-    prm.check_real("collapse_ratio", hp[HP_COLLAPSE_RATIO], low=0.0, high=1.0, low_open=False,
+    prm.check_real("init_S2", hp[lay.HP_INIT_S2], low=0.0)
+    prm.check_real("add_threshold", hp[lay.HP_ADD_THRESHOLD], low=0.0)
+    prm.check_real("meta_rate", hp[lay.HP_META_RATE], low=0.0)
+    prm.check_real("update cutoff", hp[lay.HP_UPDATE_CUTOFF], low=0.0, high=1.0)
+    prm.check_real("collapse_ratio", hp[lay.HP_COLLAPSE_RATIO], low=0.0, high=1.0, low_open=False,
                    high_open=True)  # fmt: skip
-    prm.check_real("robust", hp[HP_ROBUST], low=0.0, low_open=False)
-    for idx, name in ((HP_META, "meta"), (HP_UPDATE_D, "update_D"),
-                      (HP_DIAG_ONLY, "diag_only"), (HP_KERNEL, "kernel"),
-                      (HP_RULES, "rules"),
-                      (HP_FORGET_BY_ACTIVATION, "forget_by_activation")):  # fmt: skip
+    prm.check_real("robust", hp[lay.HP_ROBUST], low=0.0, low_open=False)
+    for idx, name in ((lay.HP_META, "meta"), (lay.HP_UPDATE_D, "update_D"),
+                      (lay.HP_DIAG_ONLY, "diag_only"), (lay.HP_KERNEL, "kernel"),
+                      (lay.HP_RULES, "rules"),
+                      (lay.HP_FORGET_BY_ACTIVATION, "forget_by_activation")):  # fmt: skip
         if hp[idx] not in (0.0, 1.0):
             raise ValueError(f"{name} code must be 0 or 1, got {hp[idx]!r}")
-    sl = hp_slices(n_in, n_out)
+    sl = lay.hp_slices(n_in, n_out)
     prm.check_positive_vector("norm_in", hp[sl["norm_in"]], n_in)
     prm.check_positive_vector("norm_out", hp[sl["norm_out"]], n_out)
     D = hp[sl["init_D"]].reshape(n_in, n_in)
-    _, M = prm.check_init_D(D, n_in, bool(hp[HP_DIAG_ONLY]))
+    _, M = prm.check_init_D(D, n_in, bool(hp[lay.HP_DIAG_ONLY]))
     if not np.allclose(M, hp[sl["init_M"]].reshape(n_in, n_in), rtol=1e-10, atol=0.0):
         raise ValueError("init_M is not the Cholesky factor of init_D")
     prm.check_init_alpha(hp[sl["init_alpha"]].reshape(n_in, n_in), n_in)
     for o, (f, i) in enumerate(zip(fl, il, strict=True)):
         if not np.all(np.isfinite(f)):
             raise ValueError(f"output {o}: receptive-field data contain NaN or Inf")
-        if i[I_NPRUNED] < 0 or i[I_NDATA] < 0:
-            raise ValueError(f"output {o}: negative counts {i[:I_HEADER].tolist()}")
+        if i[lay.I_NPRUNED] < 0 or i[lay.I_NDATA] < 0:
+            raise ValueError(f"output {o}: negative counts {i[:lay.I_HEADER].tolist()}")
 
 
 def to_state_dict(n_in: int, n_out: int, hp: np.ndarray, fbuf: np.ndarray,
@@ -208,9 +176,9 @@ def from_state_dict(d: Any, source: str = "state") -> tuple[int, int, np.ndarray
         if n_in < 1 or n_out < 1:
             raise LWPRFormatError(f"{source}: invalid n_in={n_in} / n_out={n_out}")
         hp = np.asarray(d["hp"], dtype=np.float64).copy()
-        if hp.shape != (hp_size(n_in, n_out) - _HP_SHORTER[version],):
+        if hp.shape != (lay.hp_size(n_in, n_out) - _HP_SHORTER[version],):
             raise LWPRFormatError(f"{source}: hyper-parameter array has shape {hp.shape}")
-        offs = rf_offsets(n_in)
+        offs = lay.rf_offsets(n_in)
         total = int(offs[-1])
         fl, il = [], []
         for o in range(n_out):
@@ -218,14 +186,14 @@ def from_state_dict(d: Any, source: str = "state") -> tuple[int, int, np.ndarray
             f = np.asarray(d[f"f{o}"])
             if i.dtype != np.int64 or f.dtype != np.float64 or i.ndim != 1 or f.ndim != 1:
                 raise LWPRFormatError(f"{source}: output {o} arrays have wrong type")
-            if i.shape[0] < I_HEADER:
+            if i.shape[0] < lay.I_HEADER:
                 raise LWPRFormatError(f"{source}: output {o} header truncated")
-            K = int(i[I_NRFS])
-            if K < 0 or i.shape[0] != I_HEADER + K or int(i[I_CAP]) != K:
+            K = int(i[lay.I_NRFS])
+            if K < 0 or i.shape[0] != lay.I_HEADER + K or int(i[lay.I_CAP]) != K:
                 raise LWPRFormatError(f"{source}: output {o} has inconsistent RF count")
             if f.shape[0] != K * total:
                 raise LWPRFormatError(f"{source}: output {o} RF data has wrong length")
-            if np.any(i[I_HEADER:] < 1) or np.any(i[I_HEADER:] > n_in):
+            if np.any(i[lay.I_HEADER:] < 1) or np.any(i[lay.I_HEADER:] > n_in):
                 raise LWPRFormatError(f"{source}: output {o} has invalid projection counts")
             fl.append(f.copy())
             il.append(i.copy())
@@ -238,11 +206,11 @@ def from_state_dict(d: Any, source: str = "state") -> tuple[int, int, np.ndarray
     if actual != digest:
         raise LWPRFormatError(f"{source}: checksum mismatch, the file is corrupted")
     if version == 1:
-        hp = np.insert(hp, HP_COLLAPSE_RATIO, 0.0)
+        hp = np.insert(hp, lay.HP_COLLAPSE_RATIO, 0.0)
     if version <= 2:
-        hp = np.insert(hp, HP_RULES, [0.0, 0.0])  # rules = motorlearn, robust = 0
+        hp = np.insert(hp, lay.HP_RULES, [0.0, 0.0])  # rules = motorlearn, robust = 0
     if version <= 3:
-        hp = np.insert(hp, HP_FORGET_BY_ACTIVATION, 0.0)
+        hp = np.insert(hp, lay.HP_FORGET_BY_ACTIVATION, 0.0)
     try:
         validate_content(n_in, n_out, hp, fl, il)
     except ValueError as exc:

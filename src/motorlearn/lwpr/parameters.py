@@ -228,9 +228,11 @@ def check_init_alpha(value: Any, n: int) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def check_x(value: Any, n: int, name: str = "x") -> np.ndarray:
-    """One input sample → C-contiguous float64 (n,), finite."""
+def _check_vector(value: Any, n: int, name: str, scalar_ok: bool) -> np.ndarray:
+    """``value`` → C-contiguous float64 (n,), finite; a scalar when ``scalar_ok`` and n == 1."""
     a = _as_float_array(name, value)
+    if scalar_ok and a.ndim == 0 and n == 1:
+        a = a.reshape(1)
     if a.shape != (n,):
         raise ValueError(f"{name} must have shape ({n},), got shape {a.shape}: {_fmt(value)}")
     if not np.all(np.isfinite(a)):
@@ -238,16 +240,14 @@ def check_x(value: Any, n: int, name: str = "x") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+def check_x(value: Any, n: int, name: str = "x") -> np.ndarray:
+    """One input sample → C-contiguous float64 (n,), finite."""
+    return _check_vector(value, n, name, scalar_ok=False)
+
+
 def check_y(value: Any, n_out: int, name: str = "y") -> np.ndarray:
     """One target sample → float64 (n_out,); a scalar is accepted when n_out == 1."""
-    a = _as_float_array(name, value)
-    if a.ndim == 0 and n_out == 1:
-        a = a.reshape(1)
-    if a.shape != (n_out,):
-        raise ValueError(f"{name} must have shape ({n_out},), got shape {a.shape}: {_fmt(value)}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {_fmt(value)}")
-    return np.ascontiguousarray(a)
+    return _check_vector(value, n_out, name, scalar_ok=True)
 
 
 def check_X(value: Any, n: int, name: str = "X") -> np.ndarray:

@@ -28,64 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ._layout import (
-    F_ALPHA,
-    F_B,
-    F_BETA,
-    F_BETA0,
-    F_C,
-    F_D,
-    F_H,
-    F_HM,
-    F_LAM,
-    F_M,
-    F_MG,
-    F_MX,
-    F_ND,
-    F_P,
-    F_RR,
-    F_S,
-    F_SE2,
-    F_SECV,
-    F_SECVC,
-    F_SS2,
-    F_SSP,
-    F_SSPC,
-    F_SSX,
-    F_SSY,
-    F_SW,
-    F_SWC,
-    F_SXY,
-    F_TRUST,
-    F_U,
-    FIELD_KINDS,
-    HP_ADD_THRESHOLD,
-    HP_DIAG_ONLY,
-    HP_FINAL_LAMBDA,
-    HP_INIT_LAMBDA,
-    HP_INIT_S2,
-    HP_KERNEL,
-    HP_META,
-    HP_META_RATE,
-    HP_N_IN,
-    HP_N_OUT,
-    HP_PENALTY,
-    HP_RULES,
-    HP_TAU_LAMBDA,
-    HP_UPDATE_CUTOFF,
-    HP_UPDATE_D,
-    HP_W_GEN,
-    HP_W_PRUNE,
-    I_CAP,
-    I_HEADER,
-    I_NDATA,
-    I_NPRUNED,
-    I_NRFS,
-    N_FIELDS,
-    hp_size,
-    hp_slices,
-    rf_offsets,
-)
+from . import _layout as lay
 from .io import LWPRFormatError
 
 KERNEL_NAMES = ("Gaussian", "BiSquare")  # the reference's codes 0, 1
@@ -93,10 +36,10 @@ BINARY_VERSION = -1  # LWPR_BINIO_VERSION of the reference
 
 # the reference's model-level scalars, in the order of its files
 _HP_SCALARS = (
-    ("meta_rate", HP_META_RATE), ("penalty", HP_PENALTY), ("w_gen", HP_W_GEN),
-    ("w_prune", HP_W_PRUNE), ("init_lambda", HP_INIT_LAMBDA),
-    ("final_lambda", HP_FINAL_LAMBDA), ("tau_lambda", HP_TAU_LAMBDA),
-    ("init_S2", HP_INIT_S2), ("add_threshold", HP_ADD_THRESHOLD),
+    ("meta_rate", lay.HP_META_RATE), ("penalty", lay.HP_PENALTY), ("w_gen", lay.HP_W_GEN),
+    ("w_prune", lay.HP_W_PRUNE), ("init_lambda", lay.HP_INIT_LAMBDA),
+    ("final_lambda", lay.HP_FINAL_LAMBDA), ("tau_lambda", lay.HP_TAU_LAMBDA),
+    ("init_S2", lay.HP_INIT_S2), ("add_threshold", lay.HP_ADD_THRESHOLD),
 )  # fmt: skip
 # RF members: name, kind (m = n×n matrix, p = n×nReg matrix, r = nReg vector, i = n_in
 # vector, s = scalar, t = int), in the order of the reference's files
@@ -109,10 +52,11 @@ _RF_MEMBERS = (
 )  # fmt: skip
 # RF members that map one to one onto a field of this library (per-projection rows for "p")
 _FIELD_OF = {
-    "c": F_C, "mean_x": F_MX, "beta": F_BETA, "SSs2": F_SS2, "SSYres": F_SSY, "H": F_H,
-    "r": F_RR, "sum_w": F_SW, "sum_e_cv2": F_SECV, "n_data": F_ND, "lambda": F_LAM, "s": F_S,
-    "beta0": F_BETA0, "sum_e2": F_SE2, "SSp": F_SSP, "trustworthy": F_TRUST,
-    "U": F_U, "P": F_P, "SXresYres": F_SXY, "SSXres": F_SSX,
+    "c": lay.F_C, "mean_x": lay.F_MX, "beta": lay.F_BETA, "SSs2": lay.F_SS2,
+    "SSYres": lay.F_SSY, "H": lay.F_H, "r": lay.F_RR, "sum_w": lay.F_SW,
+    "sum_e_cv2": lay.F_SECV, "n_data": lay.F_ND, "lambda": lay.F_LAM, "s": lay.F_S,
+    "beta0": lay.F_BETA0, "sum_e2": lay.F_SE2, "SSp": lay.F_SSP, "trustworthy": lay.F_TRUST,
+    "U": lay.F_U, "P": lay.F_P, "SXresYres": lay.F_SXY, "SSXres": lay.F_SSX,
 }  # fmt: skip
 
 
@@ -139,22 +83,22 @@ class RefModel:
 def from_state(n_in: int, n_out: int, hp: np.ndarray, fl: list, il: list) -> RefModel:
     """The reference's view of a state in compact form (``io.compact_arrays``)."""
     n = n_in
-    sl = hp_slices(n_in, n_out)
-    diag = hp[HP_DIAG_ONLY] != 0.0
+    sl = lay.hp_slices(n_in, n_out)
+    diag = hp[lay.HP_DIAG_ONLY] != 0.0
     init_alpha = hp[sl["init_alpha"]].reshape(n, n)
-    ref = RefModel(n_in, n_out, kernel=int(hp[HP_KERNEL]), n_data=int(il[0][I_NDATA]),
+    ref = RefModel(n_in, n_out, kernel=int(hp[lay.HP_KERNEL]), n_data=int(il[0][lay.I_NDATA]),
                    mean_x=np.zeros(n), var_x=np.zeros(n))  # fmt: skip
-    ref.ints = {"diag_only": int(diag), "update_D": int(hp[HP_UPDATE_D]),
-                "meta": int(hp[HP_META])}  # fmt: skip
+    ref.ints = {"diag_only": int(diag), "update_D": int(hp[lay.HP_UPDATE_D]),
+                "meta": int(hp[lay.HP_META])}  # fmt: skip
     ref.scalars = {name: float(hp[idx]) for name, idx in _HP_SCALARS}
     ref.arrays = {"init_alpha": init_alpha.copy(), "norm_in": hp[sl["norm_in"]].copy(),
                   "norm_out": hp[sl["norm_out"]].copy(),
                   "init_D": hp[sl["init_D"]].reshape(n, n).copy(),
                   "init_M": hp[sl["init_M"]].reshape(n, n).copy()}  # fmt: skip
-    offs = rf_offsets(n)
+    offs = lay.rf_offsets(n)
     for o in range(n_out):
-        K = int(il[o][I_NRFS])
-        ref.n_pruned.append(int(il[o][I_NPRUNED]))
+        K = int(il[o][lay.I_NRFS])
+        ref.n_pruned.append(int(il[o][lay.I_NPRUNED]))
 
         def fld(f: int, k: int) -> np.ndarray:
             size = int(offs[f + 1] - offs[f])
@@ -162,7 +106,7 @@ def from_state(n_in: int, n_out: int, hp: np.ndarray, fl: list, il: list) -> Ref
 
         rfs = []
         for k in range(K):
-            R = int(il[o][I_HEADER + k])
+            R = int(il[o][lay.I_HEADER + k])
             rf: dict[str, Any] = {"nReg": R}
             for name, kind in _RF_MEMBERS:
                 if name in _FIELD_OF:
@@ -176,17 +120,17 @@ def from_state(n_in: int, n_out: int, hp: np.ndarray, fl: list, il: list) -> Ref
                     else:
                         rf[name] = v.copy()
             if diag:
-                mg = fld(F_MG, k)
+                mg = fld(lay.F_MG, k)
                 rf["M"] = np.diag(mg)
                 rf["D"] = np.diag(mg * mg)
                 rf["alpha"] = init_alpha.copy()
                 rf["b"] = np.zeros((n, n))
                 rf["h"] = np.zeros((n, n))
-                for f, name in ((F_ALPHA, "alpha"), (F_B, "b"), (F_HM, "h")):
+                for f, name in ((lay.F_ALPHA, "alpha"), (lay.F_B, "b"), (lay.F_HM, "h")):
                     np.fill_diagonal(rf[name], fld(f, k)[:n])
             else:
-                for f, name in ((F_M, "M"), (F_D, "D"), (F_ALPHA, "alpha"), (F_B, "b"),
-                                (F_HM, "h")):  # fmt: skip
+                for f, name in ((lay.F_M, "M"), (lay.F_D, "D"), (lay.F_ALPHA, "alpha"),
+                                (lay.F_B, "b"), (lay.F_HM, "h")):  # fmt: skip
                     rf[name] = fld(f, k).reshape(n, n).copy()
             rf["var_x"] = np.zeros(n)
             rf["w"] = 0.0
@@ -199,35 +143,35 @@ def to_state(ref: RefModel, rules: int = 1) -> tuple[int, int, np.ndarray, list,
     """(n_in, n_out, hp, fl, il) of this library for a model read from a reference file,
     with the given rules code (1: the reference's, so that learning continues as there)."""
     n, n_out = ref.n_in, ref.n_out
-    hp = np.zeros(hp_size(n, n_out))
-    sl = hp_slices(n, n_out)
-    hp[HP_N_IN] = n
-    hp[HP_N_OUT] = n_out
+    hp = np.zeros(lay.hp_size(n, n_out))
+    sl = lay.hp_slices(n, n_out)
+    hp[lay.HP_N_IN] = n
+    hp[lay.HP_N_OUT] = n_out
     diag = bool(ref.ints["diag_only"])
-    hp[HP_DIAG_ONLY] = float(diag)
-    hp[HP_UPDATE_D] = float(bool(ref.ints["update_D"]))
-    hp[HP_META] = float(bool(ref.ints["meta"]))
-    hp[HP_KERNEL] = float(ref.kernel)
-    hp[HP_UPDATE_CUTOFF] = 0.001
-    hp[HP_RULES] = float(rules)
+    hp[lay.HP_DIAG_ONLY] = float(diag)
+    hp[lay.HP_UPDATE_D] = float(bool(ref.ints["update_D"]))
+    hp[lay.HP_META] = float(bool(ref.ints["meta"]))
+    hp[lay.HP_KERNEL] = float(ref.kernel)
+    hp[lay.HP_UPDATE_CUTOFF] = 0.001
+    hp[lay.HP_RULES] = float(rules)
     for name, idx in _HP_SCALARS:
         hp[idx] = ref.scalars[name]
     for name in ("norm_in", "norm_out"):
         hp[sl[name]] = ref.arrays[name]
     for name in ("init_D", "init_M", "init_alpha"):
         hp[sl[name]] = ref.arrays[name].ravel()
-    offs = rf_offsets(n)
+    offs = lay.rf_offsets(n)
     total = int(offs[-1])
     fl, il = [], []
     for o in range(n_out):
         rfs = ref.rfs[o]
         K = len(rfs)
         f = np.zeros(K * total)
-        ints = np.zeros(I_HEADER + K, dtype=np.int64)
-        ints[I_NRFS] = K
-        ints[I_CAP] = K
-        ints[I_NPRUNED] = ref.n_pruned[o]
-        ints[I_NDATA] = ref.n_data
+        ints = np.zeros(lay.I_HEADER + K, dtype=np.int64)
+        ints[lay.I_NRFS] = K
+        ints[lay.I_CAP] = K
+        ints[lay.I_NPRUNED] = ref.n_pruned[o]
+        ints[lay.I_NDATA] = ref.n_data
 
         def put(fi: int, k: int, v: np.ndarray) -> None:
             size = int(offs[fi + 1] - offs[fi])
@@ -238,7 +182,7 @@ def to_state(ref: RefModel, rules: int = 1) -> tuple[int, int, np.ndarray, list,
 
         for k, rf in enumerate(rfs):
             R = int(rf["nReg"])
-            ints[I_HEADER + k] = R
+            ints[lay.I_HEADER + k] = R
             for name, kind in _RF_MEMBERS:
                 if name not in _FIELD_OF:
                     continue
@@ -247,24 +191,24 @@ def to_state(ref: RefModel, rules: int = 1) -> tuple[int, int, np.ndarray, list,
                     v = np.asarray(v).T  # rows = projections
                 put(_FIELD_OF[name], k, np.asarray(v, dtype=float))
             M = np.asarray(rf["M"], dtype=float)
-            put(F_MG, k, np.diag(M).copy())
+            put(lay.F_MG, k, np.diag(M).copy())
             if diag:
-                for fi, name in ((F_ALPHA, "alpha"), (F_B, "b"), (F_HM, "h")):
+                for fi, name in ((lay.F_ALPHA, "alpha"), (lay.F_B, "b"), (lay.F_HM, "h")):
                     put(fi, k, np.diag(np.asarray(rf[name], dtype=float)).copy())
             else:
-                for fi, name in ((F_M, "M"), (F_D, "D"), (F_ALPHA, "alpha"), (F_B, "b"),
-                                 (F_HM, "h")):  # fmt: skip
+                for fi, name in ((lay.F_M, "M"), (lay.F_D, "D"), (lay.F_ALPHA, "alpha"),
+                                 (lay.F_B, "b"), (lay.F_HM, "h")):  # fmt: skip
                     put(fi, k, np.asarray(rf[name], dtype=float))
             # confidence statistics of this library, from the reference's last projection
             # in use (the reference's own confidence bound reads these)
             nd = np.asarray(rf["n_data"], dtype=float)
             r_use = R if nd[R - 1] > 2 * n or R == 1 else R - 1
-            put(F_SECVC, k, np.array([rf["sum_e_cv2"][r_use - 1]]))
-            put(F_SWC, k, np.array([rf["sum_w"][r_use - 1]]))
-            put(F_SSPC, k, np.array([rf["SSp"]]))
+            put(lay.F_SECVC, k, np.array([rf["sum_e_cv2"][r_use - 1]]))
+            put(lay.F_SWC, k, np.array([rf["sum_w"][r_use - 1]]))
+            put(lay.F_SSPC, k, np.array([rf["SSp"]]))
         fl.append(f)
         il.append(ints)
-    assert len(FIELD_KINDS) == N_FIELDS
+    assert len(lay.FIELD_KINDS) == lay.N_FIELDS
     return n, n_out, hp, fl, il
 
 

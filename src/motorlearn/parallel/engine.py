@@ -38,18 +38,6 @@ from typing import Any
 from motorlearn.errors import ConfigError
 from motorlearn.interrupts import raise_if_interrupted
 
-__all__ = [
-    "ALLOWED_FAILURES",
-    "SCHEDULER_TIMEOUT_S",
-    "TaskError",
-    "check_scheduler",
-    "dask_client",
-    "default_workers",
-    "local_workers",
-    "run_batches",
-    "run_unordered",
-]
-
 ALLOWED_FAILURES = 3
 """Worker deaths a task may cause before it is declared lost (Dask's default)."""
 DEFAULT_RETRIES = 2
