@@ -88,6 +88,16 @@ def _trial_model(tmp_path: Path) -> None:
     check_params((Param("a_fast", 0.5, 0.0, 1.0, "fast retention"),), {"a_fats": 0.4}, "two_state.")
 
 
+def _fit_fixed(tmp_path: Path) -> None:
+    import numpy as np
+
+    from motorlearn.memory.fitting import fit
+
+    f = np.ones(20)
+    fit("two_state", np.linspace(0.0, 0.5, 20), f, np.zeros(20, dtype=bool),
+        fixed={"b_slwo": 0.01})
+
+
 CASES = [
     (_config, "lwpr.w_prun", "w_prune"),
     (_config_section, "lwrp", "lwpr"),
@@ -100,6 +110,7 @@ CASES = [
     (_scorecard, "simulation.gainz", "gains"),
     (_model_table, "global_network.learning_rat", "learning_rate"),
     (_trial_model, "two_state.a_fats", "a_fast"),
+    (_fit_fixed, "fix.b_slwo", "b_slow"),
 ]
 
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize
 
-from motorlearn.errors import ConfigError
+from motorlearn.errors import ConfigError, check_keys
 from motorlearn.interrupts import raise_if_interrupted
 from motorlearn.memory.coin import COIN
 from motorlearn.memory.paradigm import trial_sequence
@@ -209,10 +209,7 @@ def _flags(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, names: tuple[str, ...]
 
 def _fit_state_space(cls, seq, y, obs, params, fixed, bounds) -> FitResult:
     declared = [p.name for p in cls.PARAMETERS]
-    for k in fixed:
-        if k not in declared:
-            raise ConfigError(f"fix.{k}: unknown parameter of {cls.name} (known: "
-                              f"{', '.join(declared)})")
+    check_keys("fix", fixed, declared, what=f"parameter of {cls.name}")
     free = tuple(nm for nm in declared if nm not in fixed)
     if params is None and not free:
         raise ConfigError(f"fix: every parameter of {cls.name} is fixed; leave one to fit")
