@@ -17,7 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from motorlearn.constraints import Interval
 from motorlearn.environment.base import Environment
+
+_ANY_REAL = Interval(-math.inf, closed="both")
 
 
 class CurlField(Environment):
@@ -28,12 +31,7 @@ class CurlField(Environment):
     """
 
     def __init__(self, B_c: float = 40.0) -> None:
-        try:
-            b = float(B_c)
-        except (TypeError, ValueError):
-            raise ValueError(f"B_c must be a number [N·s/m], got {B_c!r}") from None
-        if not math.isfinite(b):
-            raise ValueError(f"B_c must be finite, got {B_c!r}")
+        b = _ANY_REAL.check("B_c", B_c)
         by_hand = np.array([[0.0, -b], [b, 0.0]])  # = −[[0, B_c], [−B_c, 0]]
         super().__init__(0.0, by_hand, 0.0, (0.0, 0.0), name=f"curl field B_c={b:g}")
         self.B_c = b
