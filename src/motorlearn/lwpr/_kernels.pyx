@@ -1308,12 +1308,15 @@ cdef double submodel_update(double *row, int64_t *irow, const double *hp, const 
                             double yn, Py_ssize_t n, double *aq, double *ak, double *ws,
                             bint cached, const double *ypc, bint yp_cached) noexcept nogil:
     """:func:`submodel_update_n`, with n a constant for the arm's inverse models (8 inputs,
-    6 without the force): the compiler then specialises the update for that n (unrolled
-    loops over the inputs, folded offsets; the same arithmetic in the same order)."""
+    6 without the force) and for 2 inputs (the cross task of benchmarks/lwpr_vs_reference.py):
+    the compiler then specialises the update for that n (unrolled loops over the inputs,
+    folded offsets; the same arithmetic in the same order)."""
     if n == 8:
         return submodel_update_n(row, irow, hp, xn, yn, 8, aq, ak, ws, cached, ypc, yp_cached)
     if n == 6:
         return submodel_update_n(row, irow, hp, xn, yn, 6, aq, ak, ws, cached, ypc, yp_cached)
+    if n == 2:
+        return submodel_update_n(row, irow, hp, xn, yn, 2, aq, ak, ws, cached, ypc, yp_cached)
     return submodel_update_n(row, irow, hp, xn, yn, n, aq, ak, ws, cached, ypc, yp_cached)
 
 
@@ -1629,6 +1632,9 @@ cdef void predict_rows(const double *row, const int64_t *irow, const double *xn_
     elif n == 6:
         predict_rows_n(row, irow, xn_all, o, 6, n_out, cutoff, kind, diag_only, Y, CONF, MAXW,
                        want_conf, t0, t1, work)
+    elif n == 2:
+        predict_rows_n(row, irow, xn_all, o, 2, n_out, cutoff, kind, diag_only, Y, CONF, MAXW,
+                       want_conf, t0, t1, work)
     else:
         predict_rows_n(row, irow, xn_all, o, n, n_out, cutoff, kind, diag_only, Y, CONF, MAXW,
                        want_conf, t0, t1, work)
@@ -1835,6 +1841,8 @@ cdef bint lwpr_predict_one(const LWPRBuffers *m, const double *x, double cutoff,
         return predict_one_n(m, x, cutoff, y, 8)
     if n == 6:
         return predict_one_n(m, x, cutoff, y, 6)
+    if n == 2:
+        return predict_one_n(m, x, cutoff, y, 2)
     return predict_one_n(m, x, cutoff, y, n)
 
 
