@@ -12,7 +12,8 @@ environment there and measures, printing one table (ratios from this same run):
   1``, ``motorlearn phenomena --models lwpr,two_state --paradigms savings`` and ``motorlearn fit``
   on a curve written by the two-state model, each run first after the install and then again;
 - **bad configuration**: ``[lwpr] w_prune = 1.5`` refused (exit 2) by ``motorlearn reproduce``;
-- with ``--tests``: ``pip install -e ".[test]"`` and the README's test command on the clone.
+- with ``--tests``: the README's test command on the clone, in a venv of its own (``pip install
+  -e ".[test]"``, then ``python -m pytest``).
 
 Targets: install ≤ 3 min; the new process ≤ 1 s; every first command ≤ 1.5× its rerun; the bad
 configuration refused in < 2 s; the tests ≤ 4 min with their install.
@@ -154,15 +155,20 @@ def main(argv: list[str] | None = None) -> int:
         figures["bad_config_s"] = t
         rows.append((f"bad config refused ({proc.stderr.strip()[:40]}...)", t, "< 2 s"))
 
-        if args.tests:
-            t_inst, proc = _run([str(py), "-m", "pip", "install", "-q", "-e", ".[test]"],
+        if args.tests:  # the README's test command: its own fresh venv on the clean clone
+            tests_venv = base / "venv-tests"
+            t_venv, proc = _run([sys.executable, "-m", "venv", str(tests_venv)], base, env)
+            _check(proc, "venv")
+            tpy = tests_venv / "bin" / "python"
+            t_inst, proc = _run([str(tpy), "-m", "pip", "install", "-q", "-e", ".[test]"],
                                 clone, env)
             _check(proc, 'pip install -e ".[test]"')
-            t_test, proc = _run([str(py), "-m", "pytest", "-q", "-p", "no:cacheprovider"],
+            t_inst += t_venv
+            t_test, proc = _run([str(tpy), "-m", "pytest", "-q", "-p", "no:cacheprovider"],
                                 clone, env)
             _check(proc, "pytest")
             figures.update(tests_install_s=t_inst, tests_s=t_test)
-            rows.append(('pip install -e ".[test]"', t_inst, ""))
+            rows.append(('venv + pip install -e ".[test]"', t_inst, ""))
             rows.append(("python -m pytest (default run)", t_test, ""))
             rows.append(("  the two together", t_inst + t_test, "<= 240 s"))
     finally:
