@@ -4,8 +4,10 @@ Cython would otherwise copy into each (memoryviews: it halves the compile time, 
 ``benchmarks/startup_bench.py``'s install row).
 
 The core is compiled without fast-math and without floating-point contraction (no FMA), so
-that every operation rounds as written and every reduction keeps its order: results are the
-same on every x86-64 and aarch64 machine, wheel or source build.
+that every operation rounds as written and every reduction keeps its order, for the
+compiler's baseline instruction set (no ``-march``): the numbers ``tests/test_pinned_numbers.py``
+pins are this build's. A build for the host's instruction set (``-march=native``) gives
+results that differ in the last bits, even for the plant under PD alone, so it is not offered.
 
 ``MOTORLEARN_DEBUG_BUILD=1`` builds for debugging instead: no optimisation, debug symbols,
 and Cython's bounds, wrap-around and initialisation checks switched on
