@@ -52,6 +52,7 @@ __all__ = [
     "STEP_TAU_PREV",
     "STEP_X",
     "CompiledLearner",
+    "cached_kernels",
     "finite_step_row",
     "step_row",
 ]
@@ -108,3 +109,13 @@ def finite_step_row(step: Step, out: np.ndarray) -> np.ndarray:
                  if bad < STEP_TAU_PREV.start else "tau_prev" if bad < STEP_DT else "dt")
         raise ValueError(f"step.{field} must be finite, got {out[bad]!r} at row index {bad}")
     return out
+
+
+def cached_kernels(model: Any, factory: Callable[..., Any]) -> Any:
+    """``factory(*model.kernel_state())``: the compiled functions' state over the model's arrays,
+    kept in ``model._kernels_cache`` and built again when an array of the state was replaced."""
+    state = model.kernel_state()
+    k = model._kernels_cache
+    if k is None or any(a is not b for a, b in zip(state, k.arrays, strict=True)):
+        k = model._kernels_cache = factory(*state)
+    return k

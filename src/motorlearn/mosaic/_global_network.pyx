@@ -47,8 +47,9 @@ cdef int _load_blas() except -1:
         _dgemm = <dgemm_t>_blas("dgemm")
     return 0
 
-# the integer state (the layout of ``GlobalNetworkInverseModel._ipar``)
-cdef enum:
+# the integer state (the layout of ``GlobalNetworkInverseModel._ipar``, declared here once:
+# cpdef, so that global_network.py imports the same values)
+cpdef enum:
     G_N_BUF = 0
     G_HEAD = 1
     G_SINCE = 2
@@ -59,6 +60,7 @@ cdef enum:
     G_BATCH = 7
     G_QUEUE_POS = 8
     G_QUEUE_LEN = 9
+    N_G = 10
 
 
 cdef struct Net:

@@ -36,8 +36,9 @@ cdef void *_blas(str name) except NULL:
 
 cdef ddot_t _ddot = NULL
 
-# the float and integer parameters (the layout of ``SoftmaxMOSAIC._fpar`` / ``._ipar``)
-cdef enum:
+# the float and integer parameters (the layout of ``SoftmaxMOSAIC._fpar`` / ``._ipar``,
+# declared here once: cpdef, so that softmax.py imports the same values)
+cpdef enum:
     F_KAPPA = 0
     F_SIGMA2 = 1
     F_SIGMA_RATE = 2
@@ -47,7 +48,7 @@ cdef enum:
     F_MAX_TRACE = 6
     N_F = 7
 
-cdef enum:
+cpdef enum:
     I_ELBOW = 0
     I_USE_HMM = 1
     I_SIGMA_ONLINE = 2

@@ -40,9 +40,23 @@ from typing import Any
 import numpy as np
 
 from motorlearn.constraints import Param, Widths
-from motorlearn.learning.compiled import CompiledLearner, finite_step_row, step_row
+from motorlearn.learning.compiled import CompiledLearner, cached_kernels, finite_step_row, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
-from motorlearn.mosaic._global_network import NetworkKernels, mlp2_adam_step, mlp2_forward
+from motorlearn.mosaic._global_network import (  # G_*: the integer state's layout
+    G_ACT,
+    G_BATCH,
+    G_BUFFER_SIZE,
+    G_N_BUF,
+    G_N_UPDATES,
+    G_QUEUE_LEN,
+    G_QUEUE_POS,
+    G_SINCE,
+    G_UPDATE_EVERY,
+    N_G,
+    NetworkKernels,
+    mlp2_adam_step,
+    mlp2_forward,
+)
 
 __all__ = ["DRAWS_AHEAD", "TABLE2_INPUT_RANGES", "TABLE2_OUTPUT_RANGES",
            "GlobalNetworkInverseModel", "mlp2_adam_step", "mlp2_forward"]
@@ -59,11 +73,9 @@ TABLE2_OUTPUT_RANGES = np.array([[-10.0, 10.0], [-10.0, 10.0]])
 # --------------------------------------------------------------------------- compiled learner
 DRAWS_AHEAD = 64
 """Adam steps whose minibatch indices are drawn at a time."""
-# integer state: the FIFO's fill and head, learning steps since the last Adam step, Adam steps
-# so far, the activation, buffer_size, update_every, batch_size, the next queue row, its rows
-(G_N_BUF, G_HEAD, G_SINCE, G_N_UPDATES, G_ACT, G_BUFFER_SIZE, G_UPDATE_EVERY, G_BATCH,
- G_QUEUE_POS, G_QUEUE_LEN) = range(10)
-N_G = 10
+# integer state (G_*, ``_global_network.pyx``'s layout): the FIFO's fill and head, learning
+# steps since the last Adam step, Adam steps so far, the activation, buffer_size, update_every,
+# batch_size, the next queue row, its rows
 # the arrays of the learner's state (:meth:`GlobalNetworkInverseModel.kernel_state`): w1, b1, w2,
 # b2, w3, b3, Adam m, v, FIFO z (buffer_size, 8), y (buffer_size, 2), index queue
 # (DRAWS_AHEAD, batch_size) int64, minibatch scratch z (batch_size, 8), y (batch_size, 2), input
@@ -218,11 +230,7 @@ class GlobalNetworkInverseModel(InverseModelBase):
     def _kernels(self) -> NetworkKernels:
         """The compiled functions' state over :meth:`kernel_state` (rebuilt if an array was
         replaced)."""
-        state = self.kernel_state()
-        k = self._kernels_cache
-        if k is None or any(a is not b for a, b in zip(state, k.arrays, strict=True)):
-            k = self._kernels_cache = NetworkKernels(*state)
-        return k
+        return cached_kernels(self, NetworkKernels)
 
     def compiled_learner(self) -> CompiledLearner:
         """This model's two functions of the C contract (:mod:`motorlearn.learning.compiled`),

@@ -23,8 +23,9 @@ import math
 import numpy as np
 
 from motorlearn.constraints import Param
+from motorlearn.mosaic._softmax import I_EM_WINDOW
 from motorlearn.mosaic.hmm import baum_welch_residuals
-from motorlearn.mosaic.softmax import I_EM_WINDOW, SoftmaxMOSAIC
+from motorlearn.mosaic.softmax import SoftmaxMOSAIC
 
 
 class HMMMOSAIC(SoftmaxMOSAIC):

@@ -54,24 +54,42 @@ from typing import Any, ClassVar
 import numpy as np
 
 from motorlearn.constraints import Interval, Param
-from motorlearn.learning.compiled import CompiledLearner, finite_step_row, step_row
+from motorlearn.learning.compiled import CompiledLearner, cached_kernels, finite_step_row, step_row
 from motorlearn.learning.interface import InverseModelBase, Step
-from motorlearn.mosaic._softmax import MosaicKernels
+from motorlearn.mosaic._softmax import (  # the state's layouts
+    F_FORGET_F,
+    F_FORGET_I,
+    F_KAPPA,
+    F_MAX_TRACE,
+    F_SIGMA2,
+    F_SIGMA_MIN2,
+    F_SIGMA_RATE,
+    I_ELBOW,
+    I_FWD_PENDING,
+    I_FWD_VALID,
+    I_HAS_PREV,
+    I_N_BUFFERED,
+    I_N_RECENT,
+    I_N_SEEN,
+    I_NEXT_CHECK,
+    I_PREPARED,
+    I_REVIVE_WINDOW,
+    I_SIGMA_ONLINE,
+    I_USE_HMM,
+    N_F,
+    N_I,
+    MosaicKernels,
+)
 from motorlearn.mosaic.modules import N_FEATURES, LinearModules, arm_base_parameters
 
 # --------------------------------------------------------------------------- compiled learner
-# the learner's state (:meth:`SoftmaxMOSAIC.kernel_state`; ``_softmax.pyx`` repeats the F_* and
-# I_* layouts): par (10,), theta_f (N, 17), cov_f
+# the learner's state (:meth:`SoftmaxMOSAIC.kernel_state`; the F_* and I_* layouts are
+# ``_softmax.pyx``'s): par (10,), theta_f (N, 17), cov_f
 # (N, 17, 17), theta_i, cov_i, log_transmat (N, N), λ (N,), sq_err (N,), Φ_act (2, 17), Φ_d,
 # module commands (N, 2), τ̂_FF (2,), q_prev (2,), q̇_prev (2,), τ_act (2,), Φ scratch, the
 # float parameters (F_*), the integer flags and counters (I_*), the lifetime responsibility
 # mass (N,), the window's weighted errors (N,), HMM-MOSAIC's errors since the last learn
 # (em_window, N) and its Baum-Welch window (em_window, N) (0 rows for soft-max MOSAIC)
-F_KAPPA, F_SIGMA2, F_SIGMA_RATE, F_SIGMA_MIN2, F_FORGET_F, F_FORGET_I, F_MAX_TRACE = range(7)
-N_F = 7
-(I_ELBOW, I_USE_HMM, I_SIGMA_ONLINE, I_HAS_PREV, I_FWD_PENDING, I_FWD_VALID, I_REVIVE_WINDOW,
- I_N_SEEN, I_NEXT_CHECK, I_N_RECENT, I_N_BUFFERED, I_EM_WINDOW, I_PREPARED) = range(13)
-N_I = 13
 
 
 def _arm_arrays(arm: object) -> tuple[np.ndarray, int]:
@@ -307,11 +325,7 @@ class SoftmaxMOSAIC(InverseModelBase):
     def _kernels(self) -> MosaicKernels:
         """The compiled functions' state over :meth:`kernel_state` (rebuilt if an array was
         replaced)."""
-        state = self.kernel_state()
-        k = self._kernels_cache
-        if k is None or any(a is not b for a, b in zip(state, k.arrays, strict=True)):
-            k = self._kernels_cache = MosaicKernels(*state)
-        return k
+        return cached_kernels(self, MosaicKernels)
 
     def compiled_learner(self) -> CompiledLearner:
         """This model's two functions of the C contract (:mod:`motorlearn.learning.compiled`),
