@@ -25,6 +25,7 @@ import motorlearn
 from motorlearn import plugins
 from motorlearn.errors import ConfigError
 from motorlearn.experiments import architectures as registry
+from venvs import bare_venv
 
 RLS = '''\
 """A recursive-least-squares linear inverse model: tau_ff = W phi, phi = [x, q, qd, 1]."""
@@ -157,15 +158,9 @@ def venv(tmp_path_factory):
     root = tmp_path_factory.mktemp("plugin")
     pkg = _write_plugin(root)
     env_dir = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True,
-                   timeout=120)
-    py = env_dir / "bin" / "python"
-    site = Path(subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()"
-                                "['purelib'])"], check=True, capture_output=True, text=True)
-                .stdout.strip())
     src = Path(motorlearn.__file__).resolve().parents[1]
-    (site / "motorlearn-under-test.pth").write_text(
-        f"{src}\n{sysconfig.get_paths()['purelib']}\n")
+    py, _ = bare_venv(env_dir, "motorlearn-under-test.pth",
+                      [str(src), sysconfig.get_paths()["purelib"]])
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "-q",
                     "--no-deps", "--no-index", "--no-build-isolation", str(pkg)], check=True,

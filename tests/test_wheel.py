@@ -20,6 +20,8 @@ import tomllib
 import zipfile
 from pathlib import Path
 
+from venvs import bare_venv
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = """seed = 4
 [objects]
@@ -50,13 +52,7 @@ def test_a_wheel_installed_in_a_fresh_venv_reproduces_from_another_directory(tmp
     assert set(pyx) <= compiled, sorted(set(pyx) - compiled)
     assert not [n for n in names if n.endswith(".c")]
     env_dir = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env_dir)], check=True,
-                   timeout=120)
-    py = env_dir / "bin" / "python"
-    site = Path(subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()"
-                                "['purelib'])"], check=True, capture_output=True, text=True)
-                .stdout.strip())
-    (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    py, site = bare_venv(env_dir, "dependencies.pth", [sysconfig.get_paths()["purelib"]])
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     # --ignore-installed: the dependencies' site-packages holds this checkout's editable
     # install, which pip would otherwise take for the package already installed
